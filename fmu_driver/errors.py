@@ -1,0 +1,30 @@
+"""The package's one exception family: every user-facing failure is one clear line."""
+
+
+class FmuDriverError(Exception):
+    """Base of all errors this package raises on purpose; ``str(err)`` is the one line a user sees."""
+
+
+class ModelError(FmuDriverError, ValueError):
+    """An invalid driver-model parameter or design (names the parameter and its value)."""
+
+
+class ScenarioError(FmuDriverError, ValueError):
+    """An invalid scenario file: names the file, the key and what was expected."""
+
+    def __init__(self, file, key, message):
+        self.file, self.key = str(file), key
+        where = f"{self.file}: " + (f"[{key}] " if key else "")
+        super().__init__(where + message)
+
+
+class FmuError(FmuDriverError, RuntimeError):
+    """An FMU that cannot be loaded or that failed in a call (names the FMU, call and status)."""
+
+
+class DataError(FmuDriverError, ValueError):
+    """Measured data that cannot be used: names the file, variable and what was expected."""
+
+
+class BuildError(FmuDriverError, RuntimeError):
+    """A bundled FMU that cannot be built (e.g. missing compiler or cmake)."""
