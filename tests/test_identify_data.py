@@ -1,0 +1,116 @@
+"""Measured-data loading/validation and the Eq. (8) VAF."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.io
+
+from fmu_driver.errors import DataError
+from fmu_driver.identify.data import load_ae2224i, load_tracking
+from fmu_driver.identify.vaf import excited_bins, vaf, vaf_excited
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+AE = DATA / "ae2224i"
+
+
+# ---- VAF: hand-computed cases ------------------------------------------------------------
+def test_vaf_hand_computed():
+    m = np.array([1.0, -2.0, 2.0])  # sum m^2 = 9
+    p = np.array([1.0, -1.0, 2.0])  # sum (m-p)^2 = 1
+    assert vaf(m, p) == pytest.approx((1 - 1 / 9) * 100, abs=1e-12)
+    assert vaf(m, m) == 100.0
+    assert vaf(m, np.zeros(3)) == pytest.approx(0.0)
+    assert vaf(m, -m) == pytest.approx(-300.0)  # (1 - 36/9) * 100
+
+
+def test_vaf_excited_removes_remnant():
+    n = 1024
+    k = np.arange(n)
+    bins = np.array([5, 11, 23])
+    sig = sum(np.sin(2 * np.pi * b * k / n + b) for b in bins)
+    remnant = 0.3 * np.sin(2 * np.pi * 40 * k / n)
+    # remnant off the excited bins: frequency VAF is exact, time VAF is Eq. (8) by hand
+    assert vaf_excited(sig + remnant, sig, bins) == pytest.approx(100.0, abs=1e-9)
+    expected = (1 - np.sum(remnant**2) / np.sum((sig + remnant) ** 2)) * 100
+    assert vaf(sig + remnant, sig) == pytest.approx(expected, rel=1e-12)
+    # half the amplitude at the excited bins: error power 1/4 of signal power -> 75 %
+    assert vaf_excited(sig, 0.5 * sig, bins) == pytest.approx(75.0, abs=1e-9)
+    assert list(excited_bins(sig)) == [5, 11, 23]
+
+
+def test_vaf_shape_and_zero_errors():
+    with pytest.raises(DataError, match="shape"):
+        vaf(np.ones(3), np.ones(4))
+    with pytest.raises(DataError, match="zero"):
+        vaf(np.zeros(3), np.ones(3))
+
+
+# ---- ae2224i files -------------------------------------------------------------------------
+def test_load_ae2224i_converts_and_averages():
+    d = load_ae2224i(AE / "subj1_C2.mat")
+    raw = scipy.io.loadmat(AE / "subj1_C2.mat")
+    assert d.n_runs == 5 and d.u.shape == (8192, 5) and d.dt == pytest.approx(0.01)
+    np.testing.assert_allclose(d.u[:, 2], np.deg2rad(raw["u"][:, 2]))
+    np.testing.assert_allclose(d.f_t, np.deg2rad(raw["ft"].ravel()))
+    np.testing.assert_allclose(d.e, d.f_t[:, None] - d.x, atol=1e-6)  # README: e = ft - x
+    a = d.average()
+    assert a.n_runs == 1
+    np.testing.assert_allclose(a.u[:, 0], np.deg2rad(raw["u"]).mean(axis=1))
+    np.testing.assert_array_equal(d.run(4).u[:, 0], d.u[:, 4])
+    with pytest.raises(DataError, match="run 5"):
+        d.run(5)
+    assert list(excited_bins(d.f_t)) == [6, 13, 27, 41, 53, 73, 103, 139, 194, 229]
+
+
+# ---- bad data: one line naming file and variable --------------------------------------------
+def _mat(tmp_path, **over):
+    n = 200
+    v = {"t": np.arange(n) * 0.01, "ft": np.sin(np.arange(n) / 9), "fd": np.cos(np.arange(n) / 7),
+         "u": np.ones((n, 2)), "x": np.ones((n, 2))}
+    v.update(over)
+    v = {k: a for k, a in v.items() if a is not None}
+    p = tmp_path / "d.mat"
+    scipy.io.savemat(p, v)
+    return p
+
+
+MAP = {"t": "t", "f_t": "ft", "f_d": "fd", "u": "u", "x": "x"}
+
+
+@pytest.mark.parametrize(
+    "over, kwargs, pattern",
+    [
+        ({"u": None}, {}, r"d\.mat: variable 'u' \(for 'u'\) not found"),
+        ({"x": np.ones((150, 2))}, {}, r"d\.mat: variable 'x' has 150 samples, 't' has 200"),
+        ({"ft": np.r_[np.zeros(10), np.nan, np.zeros(189)]}, {}, r"d\.mat: variable 'ft' has NaN/inf values \(first at sample 10\)"),
+        ({}, {"dt": 0.02}, r"d\.mat: variable 't' has sample time 0\.01 s, expected 0\.02 s"),
+        ({"t": np.r_[np.arange(100) * 0.01, 1.5 + np.arange(100) * 0.01]}, {}, r"d\.mat: variable 't' is not uniformly"),
+        ({}, {"min_duration": 81.92}, r"d\.mat: variable 't' covers 2\.000 s, shorter than the 81\.92 s window"),
+        ({"x": np.ones((200, 3))}, {}, r"d\.mat: variables .* unequal numbers of runs"),
+    ],
+)
+def test_bad_mat_data(tmp_path, over, kwargs, pattern):
+    p = _mat(tmp_path, **over)
+    with pytest.raises(DataError, match=pattern) as info:
+        load_tracking(p, MAP, **kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_csv_runs_and_errors(tmp_path):
+    n = 50
+    t = np.arange(n) * 0.01
+    rows = ["time,ft,fd,u1,u2,x1,x2"] + [f"{a},{np.sin(a)},{np.cos(a)},{a},{2*a},{3*a},{4*a}" for a in t]
+    p = tmp_path / "d.csv"
+    p.write_text("\n".join(rows) + "\n")
+    m = {"t": "time", "f_t": "ft", "f_d": "fd", "u": ["u1", "u2"], "x": ["x1", "x2"]}
+    d = load_tracking(p, m, units="deg")
+    assert d.n_runs == 2
+    np.testing.assert_allclose(d.u[:, 1], np.deg2rad(2 * t))
+    with pytest.raises(DataError, match=r"d\.csv: variable 'xx' \(for 'x'\) not found"):
+        load_tracking(p, {**m, "x": "xx"})
+    p.write_text("\n".join(rows[:5] + ["0.05,1,1,nan,1,1,1"] + rows[6:]) + "\n")
+    with pytest.raises(DataError, match=r"d\.csv: variable 'u1' has NaN"):
+        load_tracking(p, m)
+    with pytest.raises(DataError, match="shorter than the 81.92 s window"):
+        load_tracking(p, m).window(81.92)
