@@ -1,0 +1,8 @@
+"""Forcing functions and target paths: multisines, shaped white noise, lateral target paths.
+
+Pure numpy/scipy, SI units (rad, m, s).  The co-simulation wraps these in components.
+"""
+
+from fmu_driver.forcing.multisine import DATA_DIR, Multisine, zaal2009a
+
+__all__ = ["DATA_DIR", "Multisine", "zaal2009a"]

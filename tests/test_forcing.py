@@ -1,0 +1,81 @@
+"""Forcing functions and target paths against hand-evaluated and independent references."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_driver.errors import DataError, ModelError, ScenarioError
+from fmu_driver.forcing import Multisine, zaal2009a
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DEG = math.pi / 180.0
+
+
+# --------------------------------------------------------------------------- multisine
+def test_multisine_value_equals_hand_sum():
+    ms = Multisine([1, 3], [2.0, 0.5], [0.1, -1.0], 0.25)
+    t = 1.7
+    hand = 2.0 * math.sin(1 * 0.25 * t + 0.1) + 0.5 * math.sin(3 * 0.25 * t - 1.0)
+    assert ms.value(t) == pytest.approx(hand, abs=1e-15)
+    ts = np.array([[0.0, 1.7], [3.0, 10.0]])
+    assert ms.value(ts).shape == (2, 2)
+    assert ms.value(ts)[0, 1] == pytest.approx(hand, abs=1e-15)
+    h = 1e-6
+    assert ms.rate(t) == pytest.approx((ms.value(t + h) - ms.value(t - h)) / (2 * h), rel=1e-8)
+
+
+def test_zaal_multisines_in_rad_and_rms_over_measurement_time():
+    target, dist = zaal2009a(DATA / "zaal2009a.json")
+    doc = json.loads((DATA / "zaal2009a.json").read_text())["forcing_functions"]
+    assert target.A[0] == pytest.approx(1.397 * DEG, rel=1e-15)
+    assert dist.n.tolist() == doc["disturbance"]["n"]
+    t = np.arange(8192) * 0.01  # 81.92 s at 100 Hz: exactly one base period
+    assert target.period == pytest.approx(81.92, rel=1e-12)
+    for ms in (target, dist):
+        numeric = math.sqrt(np.mean(ms.value(t) ** 2))
+        assert numeric == pytest.approx(math.sqrt(np.sum(ms.A**2) / 2), rel=1e-12, abs=0)
+        assert ms.rms() == pytest.approx(numeric, rel=1e-12)
+        # periodic in T_m
+        np.testing.assert_allclose(ms.value(t[:500] + ms.period), ms.value(t[:500]), atol=1e-12)
+    full, _ = zaal2009a(DATA / "zaal2009a.json", full_power_target=True, scale_disturbance=0.5)
+    assert full.A[0] == pytest.approx(1.562 * DEG)
+    assert zaal2009a(DATA / "zaal2009a.json", scale_disturbance=0.5)[1].rms() == pytest.approx(0.5 * dist.rms())
+
+
+def test_multisine_from_inline_table_deg_and_period():
+    ms = Multisine.from_table({"n": [2, 5], "A": [1.0, 2.0], "A_unit": "deg", "phi": [0.0, 90.0], "phi_unit": "deg", "period": 10.0})
+    assert ms.A.tolist() == pytest.approx([DEG, 2 * DEG])
+    assert ms.phi[1] == pytest.approx(math.pi / 2)
+    assert ms.w0 == pytest.approx(2 * math.pi / 10)
+
+
+@pytest.mark.parametrize(
+    "table, key",
+    [
+        ({"n": [1, 1], "A": [1, 1], "A_unit": "m", "phi": [0, 0], "w0": 1.0}, "task.target.n"),
+        ({"n": [1, 2], "A": [1], "A_unit": "m", "phi": [0, 0], "w0": 1.0}, "task.target.A"),
+        ({"n": [1], "A": [1], "A_unit": "degrees", "phi": [0], "w0": 1.0}, "task.target.A_unit"),
+        ({"n": [1], "A": [1], "A_unit": "rad", "phi": [0]}, "task.target.w0"),
+        ({"n": [1], "A": [1], "A_unit": "rad", "phi": [0], "w0": 1.0, "amp": 2}, "task.target.amp"),
+        ({"n": [1], "A": ["x"], "A_unit": "rad", "phi": [0], "w0": 1.0}, "task.target.A"),
+    ],
+)
+def test_multisine_table_errors_name_file_and_key(table, key):
+    with pytest.raises(ScenarioError) as err:
+        Multisine.from_table(table, file="s.toml", key="task.target")
+    assert str(err.value).startswith(f"s.toml: [{key}]")
+
+
+def test_multisine_rejects_bad_parameters_and_files(tmp_path):
+    with pytest.raises(ModelError, match="w0"):
+        Multisine([1], [1.0], [0.0], -1.0)
+    with pytest.raises(DataError, match="cannot read"):
+        zaal2009a(tmp_path / "missing.json")
+    (tmp_path / "bad.json").write_text('{"forcing_functions": {}}')
+    with pytest.raises(DataError, match="bad.json: missing entry"):
+        zaal2009a(tmp_path / "bad.json")
