@@ -109,8 +109,8 @@ def test_csv_runs_and_errors(tmp_path):
     np.testing.assert_allclose(d.u[:, 1], np.deg2rad(2 * t))
     with pytest.raises(DataError, match=r"d\.csv: variable 'xx' \(for 'x'\) not found"):
         load_tracking(p, {**m, "x": "xx"})
+    with pytest.raises(DataError, match="shorter than the 81.92 s window"):
+        load_tracking(p, m).window(81.92)
     p.write_text("\n".join(rows[:5] + ["0.05,1,1,nan,1,1,1"] + rows[6:]) + "\n")
     with pytest.raises(DataError, match=r"d\.csv: variable 'u1' has NaN"):
         load_tracking(p, m)
-    with pytest.raises(DataError, match="shorter than the 81.92 s window"):
-        load_tracking(p, m).window(81.92)
