@@ -79,3 +79,91 @@ def test_multisine_rejects_bad_parameters_and_files(tmp_path):
     (tmp_path / "bad.json").write_text('{"forcing_functions": {}}')
     with pytest.raises(DataError, match="bad.json: missing entry"):
         zaal2009a(tmp_path / "bad.json")
+
+
+# --------------------------------------------------------------------------- shaped noise
+FILTERS = {
+    "first order": ([1.0], [0.5, 1.0]),  # 1/(0.5 s + 1)
+    "second order": ([4.0], [1.0, 2.0, 4.0]),  # w_n = 2 rad/s, zeta = 0.5
+}
+
+
+def _continuous_autocovariance(num, den, W, dt, n_lags):
+    """r(k dt), k = 0..n_lags-1, of W-white noise through H: C e^{A k dt} P C^T (independent of noise.py)."""
+    import scipy.linalg
+    import scipy.signal
+
+    A, B, C, _ = scipy.signal.tf2ss(num, den)
+    P = scipy.linalg.solve_continuous_lyapunov(A, -W**2 * B @ B.T)
+    Phi = scipy.linalg.expm(A * dt)
+    r, M = np.empty(n_lags), P @ C.T
+    for k in range(n_lags):
+        r[k] = (C @ M).item()
+        M = Phi @ M
+    return r
+
+
+def test_noise_variance_method_equals_frequency_integral():
+    from scipy.integrate import quad
+
+    from fmu_driver.forcing import ShapedNoise
+
+    for num, den in FILTERS.values():
+        def mag2(w):
+            return abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)) ** 2
+
+        h2sq = 2 * quad(mag2, 0, np.inf, limit=200)[0] / (2 * math.pi)  # (1/2pi) int_-inf^inf |H|^2
+        assert ShapedNoise(num, den, 0.3, 0.01, seed=0).variance() == pytest.approx(0.09 * h2sq, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", list(FILTERS))
+@pytest.mark.parametrize("dt", [0.01, 0.05])
+def test_noise_output_variance_matches_h2_norm_independent_of_dt(name, dt):
+    from fmu_driver.forcing import ShapedNoise
+
+    num, den = FILTERS[name]
+    W, duration, T_fast = 0.7, 20000.0, 0.5
+    r = _continuous_autocovariance(num, den, W, dt, int(30 / dt))
+    var_ref = r[0]
+    noise = ShapedNoise(num, den, W, dt, seed=12345)
+    warmup = int(20 * T_fast / dt)
+    y = noise.sample(warmup + int(duration / dt))[warmup:]
+    # Bartlett (Priestley 1981, Eq. 5.3.22): Var(sample variance) = (2/N) sum_{k=-inf}^{inf} r_k^2, Gaussian
+    se = math.sqrt(2 * (r[0] ** 2 + 2 * np.sum(r[1:] ** 2)) / y.size)
+    bias = var_ref * (dt / T_fast) ** 2 / 12  # ZOH-held sampling error bound (module docstring)
+    assert abs(np.var(y) - var_ref) < 4 * se + bias, (np.var(y), var_ref, se)
+    # the correlation at a 0.5 s lag is the continuous process's (same dt-independence)
+    k = int(round(0.5 / dt))
+    rho = np.mean(y[:-k] * y[k:]) / np.var(y)
+    assert rho == pytest.approx(r[k] / var_ref, abs=4 * se / var_ref + 0.01)
+
+
+def test_noise_seeded_reproducible_and_streams_agree():
+    from fmu_driver.forcing import ShapedNoise
+
+    a = ShapedNoise([1.0], [1.0, 1.0], 1.0, 0.01, seed=7, block=64)
+    b = ShapedNoise([1.0], [1.0, 1.0], 1.0, 0.01, seed=7)
+    c = ShapedNoise([1.0], [1.0, 1.0], 1.0, 0.01, seed=8)
+    streamed = np.array([a.next() for _ in range(300)])
+    mixed = np.concatenate([b.sample(100), [b.next() for _ in range(50)], b.sample(150)])
+    np.testing.assert_array_equal(streamed, mixed)
+    assert streamed[0] == 0.0  # strictly proper, starts at rest
+    assert not np.allclose(c.sample(300), streamed)
+    a.reset()
+    np.testing.assert_array_equal(a.sample(300), streamed)
+
+
+@pytest.mark.parametrize(
+    "num, den, match",
+    [
+        ([1.0, 1.0], [1.0, 2.0], "strictly proper"),
+        ([1.0, 0.0, 0.0], [1.0, 2.0], "strictly proper"),
+        ([1.0], [1.0, -1.0], "stable"),
+        ([1.0], [0.0], "denominator"),
+    ],
+)
+def test_noise_rejects_improper_or_unstable(num, den, match):
+    from fmu_driver.forcing import ShapedNoise
+
+    with pytest.raises(ModelError, match=match):
+        ShapedNoise(num, den, 1.0, 0.01, seed=0)

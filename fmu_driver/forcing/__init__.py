@@ -4,5 +4,6 @@ Pure numpy/scipy, SI units (rad, m, s).  The co-simulation wraps these in compon
 """
 
 from fmu_driver.forcing.multisine import DATA_DIR, Multisine, zaal2009a
+from fmu_driver.forcing.noise import ShapedNoise
 
-__all__ = ["DATA_DIR", "Multisine", "zaal2009a"]
+__all__ = ["DATA_DIR", "Multisine", "ShapedNoise", "zaal2009a"]
