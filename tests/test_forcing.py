@@ -167,3 +167,78 @@ def test_noise_rejects_improper_or_unstable(num, den, match):
 
     with pytest.raises(ModelError, match=match):
         ShapedNoise(num, den, 1.0, 0.01, seed=0)
+
+
+# --------------------------------------------------------------------------- waypoint paths
+def _write(tmp_path, text, name="wp.csv"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("kind", ["pchip", "cubic"])
+def test_waypoint_path_interpolates_and_continues_straight(tmp_path, kind):
+    from fmu_driver.forcing import LateralPath, WaypointPath
+
+    p = _write(tmp_path, "# a comment\nx, y, note\n0, 0, a\n10, 1, b\n20, 1.5, c\n\n30, 3, d\n")
+    path = WaypointPath.from_csv(p, kind=kind)
+    assert isinstance(path, LateralPath)
+    assert path.x_range == (0.0, 30.0)
+    np.testing.assert_allclose(path.y(np.array([0.0, 10.0, 20.0, 30.0])), [0, 1, 1.5, 3], atol=1e-12)
+    # heading is atan of the derivative (central difference)
+    x, h = 13.3, 1e-6
+    assert path.heading(x) == pytest.approx(math.atan((path.y(x + h) - path.y(x - h)) / (2 * h)), abs=1e-7)
+    # beyond the range: the end tangent line, continuous value and heading
+    s_end = math.tan(path.heading(30.0))
+    assert path.y(45.0) == pytest.approx(3.0 + 15.0 * s_end, abs=1e-12)
+    assert path.heading(45.0) == pytest.approx(path.heading(30.0 - 1e-9), abs=1e-6)
+    assert path.y(-5.0) == pytest.approx(-5.0 * math.tan(path.heading(0.0)), abs=1e-12)
+    pts = path.sample(7)
+    assert pts.shape == (7, 2) and pts[0, 0] == 0.0 and pts[-1, 0] == 30.0
+
+
+def test_pchip_path_is_shape_preserving_against_scipy():
+    from scipy.interpolate import PchipInterpolator
+
+    from fmu_driver.forcing import WaypointPath
+
+    x, y = [0.0, 5.0, 10.0, 15.0, 20.0], [0.0, 0.0, 3.5, 3.5, 3.5]
+    path = WaypointPath(x, y)
+    xs = np.linspace(0, 20, 401)
+    np.testing.assert_allclose(path.y(xs), PchipInterpolator(x, y)(xs), atol=0)
+    assert path.y(xs).max() <= 3.5 + 1e-12 and path.y(xs).min() >= -1e-12  # no overshoot
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "empty; expected a header"),
+        ("a,b\n0,0\n1,1\n", "line 1: header has no column 'x'"),
+        ("x,z\n0,0\n1,1\n", "header has no column 'y'"),
+        ("x,y\n0,0\n1,abc\n", "line 3, column 'y': expected a number in m, got 'abc'"),
+        ("x,y\n0,0\nnan,1\n", "line 3, column 'x': expected a finite number, got 'nan'"),
+        ("x,y\n0,0\n2,1\n2,2\n", "line 4, column 'x': 2.0 must be greater than the previous 2.0"),
+        ("x,y\n0,0\n3,1\n1,2\n", "line 4, column 'x': 1.0 must be greater"),
+        ("x,y\n0,0\n", "needs at least 2 waypoint rows below the header, found 1"),
+        ("x,y\n0,0\n1\n", "line 3, column 'y': missing value"),
+    ],
+)
+def test_waypoint_csv_errors_name_file_line_and_column(tmp_path, text, message):
+    from fmu_driver.forcing import WaypointPath
+
+    p = _write(tmp_path, text)
+    with pytest.raises(DataError) as err:
+        WaypointPath.from_csv(p)
+    assert str(err.value).startswith(f"{p}: ")
+    assert message in str(err.value)
+    with pytest.raises(DataError, match="cannot read"):
+        WaypointPath.from_csv(tmp_path / "nope.csv")
+
+
+def test_straight_path_interface():
+    from fmu_driver.forcing import LateralPath, StraightPath
+
+    road = StraightPath(0.5)
+    assert isinstance(road, LateralPath)
+    assert road.y(-100.0) == 0.5 and road.heading(1e4) == 0.0
+    np.testing.assert_array_equal(road.y(np.arange(3.0)), [0.5, 0.5, 0.5])

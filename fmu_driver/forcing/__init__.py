@@ -5,5 +5,15 @@ Pure numpy/scipy, SI units (rad, m, s).  The co-simulation wraps these in compon
 
 from fmu_driver.forcing.multisine import DATA_DIR, Multisine, zaal2009a
 from fmu_driver.forcing.noise import ShapedNoise
+from fmu_driver.forcing.paths import LateralPath, StraightPath, TargetPath, WaypointPath
 
-__all__ = ["DATA_DIR", "Multisine", "ShapedNoise", "zaal2009a"]
+__all__ = [
+    "DATA_DIR",
+    "LateralPath",
+    "Multisine",
+    "ShapedNoise",
+    "StraightPath",
+    "TargetPath",
+    "WaypointPath",
+    "zaal2009a",
+]
