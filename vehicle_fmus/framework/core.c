@@ -77,6 +77,14 @@ VfStatus vf_check_mode(VfInstance *c, const char *fn)
     return VF_OK;
 }
 
+VfStatus vf_require_positive(VfInstance *c, const int vr[], int n)
+{
+    for (int i = 0; i < n; i++)
+        if (!(c->s.v[vr[i]] > 0.0))
+            return vf_fail(c, "parameter '%s' = %g: expected a value > 0", MODEL_NAMES[vr[i]], c->s.v[vr[i]]);
+    return VF_OK;
+}
+
 static void refresh_parameters(VfInstance *c)
 {
     if (!c->params_changed) return;

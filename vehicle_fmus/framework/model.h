@@ -64,6 +64,8 @@ VfStatus vf_get_states(VfInstance *c, double x[], size_t nx);
 VfStatus vf_get_derivatives(VfInstance *c, double dx[], size_t nx);
 VfStatus vf_get_nominals(VfInstance *c, double x[], size_t nx);
 VfStatus vf_check_mode(VfInstance *c, const char *fn);
+/* Fail naming the first of the n parameters (by value reference) that is not > 0. */
+VfStatus vf_require_positive(VfInstance *c, const int vr[], int n);
 
 /* ---- model.c: what each model provides ---- */
 /* Check the parameters; on a non-physical value return vf_fail(c, "...") naming it. */
