@@ -1,0 +1,72 @@
+"""Controlled-element estimation: exact on synthetic data, README facts on the AE2224-I data."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_driver.identify.controlled_element import ControlledElement, estimate_frf, fit_controlled_element
+from fmu_driver.identify.data import TrackingData, load_ae2224i
+
+AE = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ae2224i"
+N, DT = 8192, 0.01
+
+
+def _periodic_response(h: ControlledElement, w_in: np.ndarray) -> np.ndarray:
+    """Steady-state periodic output of h to the periodic input w_in, via the DFT (exact for multisines)."""
+    W = np.fft.rfft(w_in)
+    w = 2 * np.pi * np.arange(W.size) / (N * DT)
+    H = np.zeros(W.size, complex)
+    H[1:] = h.freq_response(w[1:])
+    return np.fft.irfft(H * W, n=N)
+
+
+def _multisine(bins, rng):
+    k = np.arange(N)
+    return sum(rng.uniform(0.1, 1) * np.sin(2 * np.pi * b * k / N + rng.uniform(0, 6.28)) for b in bins)
+
+
+@pytest.mark.parametrize(
+    "true",
+    [
+        ControlledElement(K=4.0, n_int=1, lag="first", T=0.05, tau=0.015),
+        ControlledElement(K=15.0, n_int=2),
+        ControlledElement(K=1.0, n_int=0, lag="second", w_b=9.0, zeta_b=0.94, tau=0.017),
+        ControlledElement(K=-10.6189, n_int=1, lag="second", w_b=np.sqrt(7.6122), zeta_b=2.7565 / 2 / np.sqrt(7.6122)),
+    ],
+)
+def test_exact_on_synthetic(true):
+    rng = np.random.default_rng(1)
+    f_t = _multisine([6, 13, 27, 41, 53, 73, 103, 139, 194, 229], rng)
+    f_d = _multisine([5, 11, 23, 37, 51, 71, 101, 137, 171, 226], rng)
+    u = 0.7 * f_t + _multisine([5, 11, 23, 37, 51, 71, 101, 137, 171, 226], rng)  # any input exciting all bins
+    x = _periodic_response(true, u + f_d)
+    d = TrackingData("synthetic", np.arange(N) * DT, f_t, f_d, u[:, None], x[:, None])
+    got = fit_controlled_element(d)
+    assert (got.n_int, got.lag) == (true.n_int, true.lag)
+    for name in ("K", "T", "w_b", "zeta_b"):
+        assert getattr(got, name) == pytest.approx(getattr(true, name), rel=1e-5, abs=1e-9)
+    assert got.tau == pytest.approx(true.tau, abs=1e-6)
+    w, H = estimate_frf(d)
+    np.testing.assert_allclose(got.freq_response(w), H, rtol=1e-5)
+
+
+@pytest.mark.parametrize("cond, n_int, gain", [(2, 1, 4.0), (5, 1, 4.0), (3, 2, 15.0), (6, 2, 15.0)])
+def test_ae2224i_readme_facts(cond, n_int, gain):
+    ce = fit_controlled_element(load_ae2224i(AE / f"subj2_C{cond}.mat"))
+    assert ce.n_int == n_int
+    assert ce.K == pytest.approx(gain, rel=0.03)
+
+
+def test_ae2224i_gain_condition_lag():
+    """C1: about unit gain with a lag, |Hc| about 0.2 at 17 rad/s (README).
+
+    The README's "-26 deg at 5.6 rad/s" does not match the file: the non-parametric estimate is
+    -27 deg at 2.07 rad/s and -67 deg at 5.6 rad/s; the fitted model is checked against the estimate.
+    """
+    d = load_ae2224i(AE / "subj1_C1.mat")
+    ce = fit_controlled_element(d)
+    assert ce.n_int == 0 and ce.K == pytest.approx(1.0, rel=0.03)
+    w, H = estimate_frf(d)
+    np.testing.assert_allclose(np.angle(ce.freq_response(w), deg=True), np.angle(H, deg=True), atol=6)
+    assert abs(ce.freq_response(np.array([17.3]))[0]) == pytest.approx(0.2, abs=0.05)
