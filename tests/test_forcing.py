@@ -242,3 +242,105 @@ def test_straight_path_interface():
     assert isinstance(road, LateralPath)
     assert road.y(-100.0) == 0.5 and road.heading(1e4) == 0.0
     np.testing.assert_array_equal(road.y(np.arange(3.0)), [0.5, 0.5, 0.5])
+
+
+# --------------------------------------------------------------------------- ISO 3888-1
+def test_iso3888_1_lanes_and_cones_equal_hand_computed_table():
+    from fmu_driver.forcing import iso3888_1
+
+    track = iso3888_1(1.8)  # widths 1.1*1.8+0.25 = 2.23, 1.2*1.8+0.25 = 2.41, 1.3*1.8+0.25 = 2.59
+    got = [(g.section, g.x0, g.x1, g.y_min, g.y_max) for g in track.gates]
+    want = [
+        (1, 0.0, 15.0, -1.115, 1.115),
+        (3, 45.0, 70.0, -1.115 + 3.5, -1.115 + 3.5 + 2.41),
+        (5, 95.0, 110.0, -1.115, -1.115 + 2.59),
+        (6, 110.0, 125.0, -1.115, -1.115 + 2.59),
+    ]
+    for g, w in zip(got, want):
+        assert g[0] == w[0]
+        np.testing.assert_allclose(g[1:], w[1:], atol=1e-12)
+    xs = [0, 7.5, 15, 45, 57.5, 70, 95, 102.5, 110, 117.5, 125]
+    left = [1.115] * 3 + [4.795] * 3 + [1.475] * 5
+    right = [-1.115] * 3 + [2.385] * 3 + [-1.115] * 5
+    np.testing.assert_allclose(track.left_cones, np.column_stack([xs, left]), atol=1e-12)
+    np.testing.assert_allclose(track.right_cones, np.column_stack([xs, right]), atol=1e-12)
+    assert track.cones.shape == (22, 2)
+    assert track.x_range == (0.0, 125.0)
+    # mirrored for a first change to the right, shifted start, cone centres outside the limits
+    mirrored = iso3888_1(1.8, direction=-1, x_start=100.0, cone_base_diameter=0.3, cone_spacing=5.0)
+    assert mirrored.gates[1].y_max == pytest.approx(-2.385) and mirrored.gates[1].x0 == 145.0
+    assert mirrored.right_cones[0, 1] == pytest.approx(-1.115 - 0.15)
+    assert np.all(np.diff(mirrored.left_cones[:, 0])[:3] == pytest.approx(5.0))
+    assert mirrored.lane_bounds(150.0) == pytest.approx((-4.795, -2.385))
+    assert mirrored.lane_bounds(130.0) == (-np.inf, np.inf)
+
+
+def test_iso3888_1_centreline_c1_and_inside_lanes():
+    from fmu_driver.forcing import LateralPath, iso3888_1
+
+    track = iso3888_1(1.8)
+    assert isinstance(track, LateralPath)
+    joints = [15.0, 45.0, 70.0, 95.0, 110.0]
+    eps = 1e-7
+    for xj in joints:
+        assert track.y(xj + eps) == pytest.approx(track.y(xj - eps), abs=1e-9)
+        assert track.heading(xj + eps) == pytest.approx(track.heading(xj - eps), abs=1e-9)
+    # heading equals the numerical derivative of y everywhere (catches a wrong slope formula)
+    xs = np.linspace(-10, 135, 2901)
+    h = 1e-5
+    np.testing.assert_allclose(np.tan(track.heading(xs)), (track.y(xs + h) - track.y(xs - h)) / (2 * h), atol=1e-7)
+    # lane centres in the gates, straight continuation outside
+    assert track.y(50.0) == pytest.approx(3.59) and track.y(-20.0) == 0.0
+    assert track.y(200.0) == pytest.approx(-1.115 + 2.59 / 2)
+    lo, hi = track.lane_bounds(xs)
+    yc = track.y(xs)
+    assert np.all((yc >= lo) & (yc <= hi))
+    # a 4.5 m x 1.8 m car driving the centre-line at the path heading never touches a cone line
+    clear = track.footprint_clearance(xs, yc, track.heading(xs), 4.5, 1.8)
+    assert np.min(clear) > 0.05
+    assert np.min(clear[(xs > 2.25) & (xs < 12.75)]) == pytest.approx((2.23 - 1.8) / 2, abs=1e-12)
+
+
+def test_iso3888_1_footprint_clearance_against_brute_force():
+    from fmu_driver.forcing import iso3888_1
+
+    track = iso3888_1(1.8)
+    rng = np.random.default_rng(3)
+    L, B, off = 4.5, 1.8, 1.2
+    u = np.linspace(-0.5, 0.5, 2001)
+    signs = set()
+    for _ in range(200):
+        x = rng.uniform(-5, 130)  # near the centre-line: both signs of clearance occur
+        y, psi = track.y(x) + rng.uniform(-0.5, 0.5), rng.uniform(-0.25, 0.25)
+        # dense points on the rectangle's boundary
+        lon = np.concatenate([u * L, u * L, np.full_like(u, L / 2), np.full_like(u, -L / 2)]) + off
+        lat = np.concatenate([np.full_like(u, B / 2), np.full_like(u, -B / 2), u * B, u * B])
+        px = x + np.cos(psi) * lon - np.sin(psi) * lat
+        py = y + np.sin(psi) * lon + np.cos(psi) * lat
+        want = np.inf
+        for g in track.gates:
+            m = (px >= g.x0) & (px <= g.x1)
+            if m.any():
+                want = min(want, py[m].min() - g.y_min, g.y_max - py[m].max())
+        got = track.footprint_clearance(x, y, psi, L, B, centre_offset=off)
+        if np.isinf(want):
+            assert np.isinf(got)
+        else:
+            assert got == pytest.approx(want, abs=2e-3)  # boundary discretisation ~ L/2000
+            assert got <= want + 1e-12  # exact clipping is never less strict than sampling
+            signs.add(bool(got < 0))
+        assert track.violates(x, y, psi, L, B, centre_offset=off) == (got < 0)
+    assert signs == {True, False}
+    # vectorised: one call over many poses equals the scalar calls
+    xs, ys = np.linspace(0, 125, 50), np.linspace(-1, 4, 50)
+    vec = track.footprint_clearance(xs, ys, 0.1, L, B)
+    assert vec == pytest.approx([track.footprint_clearance(a, b, 0.1, L, B) for a, b in zip(xs, ys)])
+
+
+def test_iso3888_1_rejects_bad_input():
+    from fmu_driver.forcing import iso3888_1
+
+    with pytest.raises(ModelError, match="vehicle_width"):
+        iso3888_1(18.0)
+    with pytest.raises(ModelError, match="direction"):
+        iso3888_1(1.8, direction=2)
