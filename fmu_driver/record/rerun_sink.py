@@ -1,0 +1,360 @@
+"""Stream a run to rerun: a ``.rrd`` file, a live viewer, or both.
+
+Blocks from the master are buffered until ``chunk_steps`` rows are there, then sent
+with one ``send_columns`` call per entity on two timelines: ``sim_time`` (duration;
+rerun stores int64 nanoseconds, so times are rounded to the nearest 1 ns) and ``step``
+(sequence). The entity layout is documented in ``docs/recording.md``.
+
+The sink owns a dedicated :class:`rerun.RecordingStream` (application id
+``"fmu-driver"``), never the global one. A viewer that cannot be reached (``spawn``
+without a viewer executable, ``connect_url`` with nobody listening) costs one warning
+line on the ``fmu_driver.record`` logger; the run and the file sink go on.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+from urllib.parse import urlparse
+
+import numpy as np
+import rerun as rr
+
+from .blueprint import default_blueprint, group_of, series_name
+from .sink import RunInfo, Signal, check_block, check_signals, run_info_dict
+
+APP_ID = "fmu-driver"
+LOG = logging.getLogger("fmu_driver.record")
+DEFAULT_VEHICLE_SIZE = (4.5, 1.8)  # m, length x width: display only, when the scenario gives none
+
+
+class RerunSink:
+    """Record a run with rerun.
+
+    Parameters
+    ----------
+    path
+        The ``.rrd`` file (e.g. ``<out>/run.rrd``); ``None``: no file.
+    spawn
+        Start a viewer (the ``rerun`` executable on PATH) on ``spawn_port`` and stream to it.
+    connect_url
+        Stream to a running viewer, e.g. ``rerun+http://127.0.0.1:9876/proxy``.
+    chunk_steps
+        Rows buffered before a chunk is sent (a live viewer updates every chunk).
+    spawn_port
+        Port of the spawned viewer's gRPC server.
+    probe_timeout
+        Seconds to wait for a viewer's TCP port before giving up on it.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        spawn: bool = False,
+        connect_url: str | None = None,
+        chunk_steps: int = 500,
+        spawn_port: int = 9876,
+        probe_timeout: float = 1.0,
+    ) -> None:
+        if spawn and connect_url:
+            raise ValueError("RerunSink: give spawn=True or connect_url, not both")
+        if int(chunk_steps) < 1:
+            raise ValueError(f"RerunSink: chunk_steps must be a positive integer, got {chunk_steps!r}")
+        self.path = Path(path) if path is not None else None
+        self.spawn = spawn
+        self.connect_url = connect_url
+        self.chunk_steps = int(chunk_steps)
+        self.spawn_port = int(spawn_port)
+        self.probe_timeout = float(probe_timeout)
+        self.viewer_url: str | None = None
+        self._rec: rr.RecordingStream | None = None
+        self._signals: list[Signal] = []
+        self._info = RunInfo()
+        self._buf: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._buffered = 0
+        self._pose_idx: tuple[int, int, int] | None = None
+        self._outline = _vehicle_outline(*DEFAULT_VEHICLE_SIZE)
+        self._trajectory: list[np.ndarray] = []
+        self._last: tuple[int, float] | None = None
+        self._warned = False
+        self._closed = True
+
+    # -- Sink protocol ---------------------------------------------------------------
+
+    def open(self, info: RunInfo, signals: Sequence[Signal]) -> None:
+        """Attach the sinks, save the blueprint, log the static metadata, names, units and geometry."""
+        check_signals(signals)
+        self._signals, self._info = list(signals), info
+        self._pose_idx = self._pose_indices(info)
+        self._buf, self._buffered, self._trajectory, self._last = [], 0, [], None
+        self._closed = False
+
+        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+        sinks: list[Any] = []
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(self.path))
+        self.viewer_url = self._spawn_viewer(rec) if self.spawn else self._reachable(self.connect_url)
+        if self.viewer_url:
+            sinks.append(rr.GrpcSink(self.viewer_url))
+        if not sinks:
+            self._rec = None
+            return
+        blueprint = default_blueprint(self._signals, top_view=self._pose_idx is not None)
+        rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if info.title:
+            rec.send_recording_name(info.title)
+        self._rec = rec
+        self._log_meta("running")
+        for s in self._signals:
+            rec.log(
+                s.path,
+                rr.SeriesLines(names=[series_name(s)]),
+                rr.AnyValues(unit=s.unit, description=s.description, group=group_of(s), truth=s.truth),
+                static=True,
+            )
+        if self._pose_idx is not None:
+            self._log_geometry(info.geometry)
+
+    def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
+        """Buffer a block; send a chunk once ``chunk_steps`` rows are buffered."""
+        if self._closed:
+            raise RuntimeError("RerunSink.write called before open (or after close)")
+        block = check_block(step, time, values, len(self._signals))
+        if self._rec is None or len(block[0]) == 0:
+            return
+        self._buf.append(block)
+        self._buffered += len(block[0])
+        if self._buffered >= self.chunk_steps:
+            self._send()
+
+    def close(self, status: str = "ok") -> None:
+        """Send what is buffered, log the final status, finalize the file; idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        rec = self._rec
+        if rec is None:
+            return
+        try:
+            self._send()
+            self._log_meta(status)
+            if self._last is not None and status != "ok":
+                self._log_status_event(status)
+        finally:
+            self._rec = None
+            try:
+                rec.flush(timeout_sec=5.0)
+            except RuntimeError as err:  # a viewer that went away: the file is still complete
+                self._warn(f"rerun: viewer at {self.viewer_url} stopped receiving ({str(err).splitlines()[0]})")
+            rec.disconnect()
+
+    # -- chunks ------------------------------------------------------------------------
+
+    def _send(self) -> None:
+        if not self._buf or self._rec is None:
+            return
+        step = np.concatenate([b[0] for b in self._buf])
+        time = np.concatenate([b[1] for b in self._buf])
+        values = np.concatenate([b[2] for b in self._buf])
+        self._buf, self._buffered = [], 0
+        index = _index(step, time)
+        for j, s in enumerate(self._signals):
+            self._rec.send_columns(s.path, indexes=index, columns=rr.Scalars.columns(scalars=values[:, j]))
+        if self._pose_idx is not None:
+            self._send_pose(step, time, values)
+        self._last = (int(step[-1]), float(time[-1]))
+
+    def _send_pose(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
+        ix, iy, ipsi = self._pose_idx  # type: ignore[misc]
+        x, y, psi = values[:, ix], values[:, iy], values[:, ipsi]
+        c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
+        ox, oy = self._outline[:, 0][None, :], self._outline[:, 1][None, :]
+        # body -> earth (ISO 8855, yaw psi about z up), then earth -> top-view screen (Y = -y)
+        strips = np.stack([x[:, None] + c * ox - s * oy, -(y[:, None] + s * ox + c * oy)], axis=-1)
+        rec = self._rec
+        assert rec is not None
+        rec.send_columns("/top/vehicle", indexes=_index(step, time), columns=rr.LineStrips2D.columns(strips=strips))
+        self._trajectory.append(np.column_stack([x, -y]))
+        rec.send_columns(
+            "/top/trajectory",
+            indexes=_index(step[-1:], time[-1:]),
+            columns=rr.LineStrips2D.columns(strips=[np.concatenate(self._trajectory)]),
+        )
+
+    # -- static content ----------------------------------------------------------------
+
+    def _log_meta(self, status: str) -> None:
+        assert self._rec is not None
+        text = metadata_markdown(self._info, self._signals, status)
+        self._rec.log("/meta", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+
+    def _log_status_event(self, status: str) -> None:
+        assert self._rec is not None and self._last is not None
+        step, time = self._last
+        self._rec.send_columns(
+            "/meta/status",
+            indexes=_index(np.array([step]), np.array([time])),
+            columns=rr.TextLog.columns(text=[status], level=["ERROR"]),
+        )
+
+    def _log_geometry(self, geometry: dict[str, Any]) -> None:
+        assert self._rec is not None
+        rec = self._rec
+        if "vehicle_size" in geometry:
+            length, width = (float(v) for v in geometry["vehicle_size"])
+            self._outline = _vehicle_outline(length, width)
+        for key, value in geometry.items():
+            if key == "vehicle_size":
+                continue
+            if key == "cones":
+                pts = _xy(value, key)
+                rec.log("/top/cones", rr.Points2D(_screen(pts), radii=0.15, colors=[255, 140, 0]), static=True)
+                continue
+            strips = [value] if isinstance(value, np.ndarray) or _is_xy_list(value) else list(value)
+            rec.log(
+                f"/top/{key}",
+                rr.LineStrips2D([_screen(_xy(v, key)) for v in strips], colors=[120, 120, 120]),
+                static=True,
+            )
+
+    # -- viewers -----------------------------------------------------------------------
+
+    def _spawn_viewer(self, rec: rr.RecordingStream) -> str | None:
+        try:
+            rec.spawn(port=self.spawn_port, connect=False, hide_welcome_screen=True)
+        except Exception as err:  # noqa: BLE001 - any failure to start a viewer is a warning only
+            self._warn(f"rerun: no viewer spawned ({str(err).strip().splitlines()[0]}); recording to file only")
+            return None
+        return self._reachable(f"rerun+http://127.0.0.1:{self.spawn_port}/proxy")
+
+    def _reachable(self, url: str | None) -> str | None:
+        """``url`` if a TCP connection to its host and port opens within ``probe_timeout``."""
+        if not url:
+            return None
+        parsed = urlparse(url)
+        if parsed.scheme not in ("rerun", "rerun+http", "rerun+https") or not parsed.hostname:
+            self._warn(f"rerun: connect URL {url!r} is not like 'rerun+http://HOST:PORT/proxy'; recording to file only")
+            return None
+        port = parsed.port or (443 if parsed.scheme == "rerun+https" else 9876)
+        try:
+            with socket.create_connection((parsed.hostname, port), timeout=self.probe_timeout):
+                return url
+        except OSError as err:
+            self._warn(f"rerun: viewer at {url} cannot be reached ({err.strerror or err}); recording to file only")
+            return None
+
+    def _warn(self, message: str) -> None:
+        if not self._warned:
+            self._warned = True
+            LOG.warning(message)
+
+    def _pose_indices(self, info: RunInfo) -> tuple[int, int, int] | None:
+        if not info.pose:
+            return None
+        index = {s.path: i for i, s in enumerate(self._signals)}
+        missing = [p for p in info.pose if p not in index]
+        if len(info.pose) != 3 or missing:
+            raise ValueError(f"RunInfo.pose {info.pose!r}: expected 3 signal paths (x, y, heading); not signals: {missing}")
+        return tuple(index[p] for p in info.pose)  # type: ignore[return-value]
+
+
+def metadata_markdown(info: RunInfo, signals: Sequence[Signal], status: str) -> str:
+    """The ``/meta`` document: title, scenario file, status, metadata, versions, signal table."""
+    run = run_info_dict(info)
+    lines = [f"# {info.title or 'fmu-driver run'}", ""]
+    lines += [f"- **scenario file:** `{info.scenario_file or '-'}`", f"- **status:** {status}", ""]
+    for key, value in info.metadata.items():
+        lines += _md_section(str(key), value)
+    lines += _md_section("versions", run["versions"])
+    lines += ["## signals", "", "| path | unit | group | description |", "|---|---|---|---|"]
+    lines += [f"| `{s.path}` | {s.unit} | {group_of(s)} | {s.description} |" for s in signals]
+    return "\n".join(lines) + "\n"
+
+
+def _md_section(title: str, value: Any) -> list[str]:
+    if isinstance(value, dict):
+        rows = [f"| `{k}` | {_md_value(v)} |" for k, v in value.items()]
+        return [f"## {title}", "", "| key | value |", "|---|---|", *rows, ""]
+    return [f"- **{title}:** {_md_value(value)}", ""]
+
+
+def _md_value(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def _index(step: np.ndarray, time: np.ndarray) -> list[rr.TimeColumn]:
+    """Both timelines; ``sim_time`` rounded to the nearest ns (rerun would truncate float seconds)."""
+    ns = np.rint(np.asarray(time) * 1e9).astype(np.int64).astype("timedelta64[ns]")
+    return [rr.TimeColumn("step", sequence=step), rr.TimeColumn("sim_time", duration=ns)]
+
+
+def _vehicle_outline(length: float, width: float) -> np.ndarray:
+    """Body-frame outline (x forward, y left, m): the box, with a heading tick from the nose."""
+    a, b = length / 2, width / 2
+    return np.array([[-a, b], [-a, -b], [a, -b], [a, 0], [a + 0.5 * a, 0], [a, 0], [a, b], [-a, b]])
+
+
+def _screen(xy: np.ndarray) -> np.ndarray:
+    """Earth x, y (ISO 8855, y left) -> rerun 2-D screen coordinates (Y down): (x, -y)."""
+    return np.column_stack([xy[:, 0], -xy[:, 1]])
+
+
+def _xy(value: Any, key: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"RunInfo.geometry[{key!r}]: expected an (N, 2) array of x, y in m, got shape {arr.shape}")
+    return arr
+
+
+def _is_xy_list(value: Any) -> bool:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return arr.ndim == 2 and arr.shape[1] == 2
+
+
+@dataclass
+class RecordedSeries:
+    """One scalar series read back from a recording: ``time`` in s (from int64 ns)."""
+
+    step: np.ndarray
+    time_ns: np.ndarray
+    values: np.ndarray
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.time_ns * 1e-9
+
+
+def read_scalar_series(path: str | os.PathLike[str]) -> dict[str, RecordedSeries]:
+    """Every ``Scalars`` entity of a ``.rrd`` file, sorted by step (via ``rerun.chunk.RrdReader``)."""
+    from rerun.chunk import RrdReader
+
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.is_static:
+            continue
+        batch = chunk.to_record_batch()
+        names = batch.schema.names
+        if "Scalars:scalars" not in names or "step" not in names or "sim_time" not in names:
+            continue
+        step = batch.column("step").to_numpy()
+        time_ns = batch.column("sim_time").cast("int64").to_numpy()
+        values = batch.column("Scalars:scalars").flatten().to_numpy()
+        parts.setdefault(chunk.entity_path, []).append((step, time_ns, values))
+    out = {}
+    for entity, pieces in parts.items():
+        step, time_ns, values = (np.concatenate(p) for p in zip(*pieces))
+        order = np.argsort(step, kind="stable")
+        out[entity] = RecordedSeries(step[order], time_ns[order], values[order])
+    return out
