@@ -1,1 +1,10 @@
-"""fmu_driver.model"""
+"""The Nash & Cole driver model: sensory dynamics, tasks, internal plant, LQG design, stepping driver."""
+
+from .closedloop import closed_loop, frequency_response, simulate_closed_loop
+from .driver import Driver, driver_system
+from .lqg import DriverDesign, design
+from .params import DriverParams
+from .tasks import DrivingTask, PilotTask, SingleTrack
+
+__all__ = ["DriverParams", "PilotTask", "DrivingTask", "SingleTrack", "design", "DriverDesign",
+           "Driver", "driver_system", "closed_loop", "simulate_closed_loop", "frequency_response"]

@@ -1,0 +1,161 @@
+"""LQR on Eq. (1) and a steady-state Kalman filter with delayed measurements.
+
+Design (``design``)
+-------------------
+1. The internal plant ``x(k+1) = A x + B delta_hat + G (w, w_t, w_d)`` is assembled from
+   the task's ZOH blocks (``plant.assemble``).
+2. LQR: ``delta_hat = -K x`` minimising Eq. (1), ``sum q_delta delta_hat^2 + (y - f_t)^2``,
+   from the discrete algebraic Riccati equation (DARE).
+3. Measurements are sensed signals delayed by ``tau_vi`` (vision) or ``tau_ve``
+   (vestibular), interpolated between adjacent shift-register taps for a fractional
+   delay (``lti.delay_taps``), plus white noise of intensity ``V_e``, ``V_omega``, ``V_a``.
+4. Kalman filter in the predictor form of Kleinman, Baron & Levison (1970): with the
+   common delay ``d`` (whole steps of the shorter delay), the filter estimates
+   ``xi(k) = x(k - d)`` from the measurements on a system that carries only the *extra*
+   delay of the slower channel as shift registers; the current state is then predicted
+   exactly with the known past commands,
+   ``x_hat(k|k) = A^d xi_hat(k|k) + sum_{i<d} A^(d-1-i) B delta_hat(k-d+i)``.
+   This equals the Kalman filter on the fully delay-augmented system (``predictor=False``;
+   proven in the tests), at a fraction of the cost: the DARE is solved on
+   ``n + extra`` states instead of ``n + all delay taps``.
+
+Noise intensities are converted to sampled variances ``intensity^2 / dt`` (``lti.noise_std``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import ModelError
+from .lti import delay_taps
+from .params import DriverParams
+from .plant import Assembled, assemble
+
+EXTERNALS = ("delta_hat", "w", "w_t", "w_d")
+
+
+@dataclass
+class DriverDesign:
+    """Everything the stepping driver and the closed-loop analysis need; see ``design``."""
+
+    task: object
+    params: DriverParams
+    dt: float
+    plant: Assembled
+    K: np.ndarray                 # LQR gain, delta_hat = -K x
+    L: np.ndarray                 # filtered Kalman gain of the estimator system
+    P: np.ndarray                 # a-priori error covariance of the estimator system
+    A_X: np.ndarray               # estimator system (xi + extra-delay registers)
+    B_X: np.ndarray
+    C_X: np.ndarray
+    d: int                        # common delay in steps handled by the predictor
+    taps: list[tuple[int, float]]  # per channel (whole steps, fraction)
+    meas_std: np.ndarray          # sampled std of each channel's measurement noise
+    proc_std: float               # sampled std of the motor noise w
+    names: dict = field(default_factory=dict)
+
+    @property
+    def channels(self):
+        return self.task.channels
+
+    @property
+    def raw_inputs(self) -> tuple[str, ...]:
+        """The raw signals the stepping driver reads each step, in order (one per channel)."""
+        return tuple(c.name for c in self.task.channels)
+
+    @property
+    def preview_distances(self) -> np.ndarray | None:
+        f = getattr(self.task, "preview_distances", None)
+        return f(self.dt) if f else None
+
+
+def _unstable_modes_ok(A: np.ndarray, M: np.ndarray, transpose: bool) -> bool:
+    """PBH test: every mode with |lambda| >= 1 is controllable by M (or observable if ``transpose``)."""
+    n = A.shape[0]
+    for lam in np.linalg.eigvals(A):
+        if abs(lam) >= 1.0 - 1e-9:
+            Mt = np.hstack([A - lam * np.eye(n), M]) if not transpose else np.vstack([A - lam * np.eye(n), M])
+            if np.linalg.matrix_rank(Mt) < n:
+                return False
+    return True
+
+
+def _check_design_inputs(task, params: DriverParams, dt: float) -> None:
+    if not (isinstance(dt, (int, float)) and dt > 0 and np.isfinite(dt)):
+        raise ModelError(f"model step dt must be > 0 s, got {dt!r}")
+    for ch in task.channels:
+        if getattr(params, ch.noise) <= 0:
+            raise ModelError(f"parameter {ch.noise} must be > 0 for the {ch.name!r} channel, "
+                             f"got {getattr(params, ch.noise)!r}")
+
+
+def estimator_system(plant: Assembled, task, params: DriverParams, dt: float, predictor: bool = True):
+    """The system the Kalman filter runs on: ``xi(k) = x(k - d)`` plus per-channel registers.
+
+    Returns ``(A_X, B_X, G_X, C_X, d, taps)``. Channel ``c`` measures
+    ``(1 - f_c) s_c(k - n_c) + f_c s_c(k - n_c - 1)``; relative to ``xi`` its lags are
+    ``n_c - d`` and ``n_c - d + 1``. Lag 0 is ``C_c xi``; lag ``l >= 1`` is register cell ``l``.
+    """
+    taps = [delay_taps(getattr(params, ch.delay), dt, ch.delay) for ch in task.channels]
+    d = min(n for n, _ in taps) if predictor else 0
+    n = plant.n
+    Cs, Ds = plant.rows([task.measurement(ch) for ch in task.channels])
+    if np.any(np.abs(Ds) > 0):
+        raise ModelError("sensed signals must not depend directly on the plant inputs")
+    lengths = [nc - d + (1 if f > 0 else 0) for nc, f in taps]
+    nx = n + sum(lengths)
+    A_X = np.zeros((nx, nx))
+    A_X[:n, :n] = plant.A
+    B_X = np.zeros((nx, 1))
+    B_X[:n, 0] = plant.B[:, 0]
+    G_X = np.zeros((nx, 3))
+    G_X[:n] = plant.B[:, 1:]
+    C_X = np.zeros((len(taps), nx))
+    start = n
+    for c, ((nc, f), L) in enumerate(zip(taps, lengths)):
+        if L:
+            A_X[start, :n] = Cs[c]                      # cell 1 <- s_c(xi(k))
+            A_X[start + 1:start + L, start:start + L - 1] += np.eye(L - 1)
+        for lag, weight in ((nc - d, 1.0 - f), (nc - d + 1, f)):
+            if weight == 0.0:
+                continue
+            if lag == 0:
+                C_X[c, :n] += weight * Cs[c]
+            else:
+                C_X[c, start + lag - 1] += weight
+        start += L
+    return A_X, B_X, G_X, C_X, d, taps
+
+
+def design(task, params: DriverParams, dt: float, predictor: bool = True) -> DriverDesign:
+    """Design the LQG driver for ``task`` with ``params`` at model step ``dt``.
+
+    Raises :class:`ModelError` naming the parameter for bad input, and for a plant
+    that is not stabilisable by the driver or not detectable from its senses, before
+    any Riccati equation is solved.
+    """
+    task.configure(dt)
+    _check_design_inputs(task, params, dt)
+    plant = assemble(task.plant_blocks(params, dt), EXTERNALS)
+    A, B = plant.A, plant.B[:, :1]
+    Cz, Dz = plant.combo(task.cost)
+    if not _unstable_modes_ok(A, B, transpose=False):
+        raise ModelError("the internal plant is not stabilisable by the driver's input")
+    A_X, B_X, G_X, C_X, d, taps = estimator_system(plant, task, params, dt, predictor)
+    if not _unstable_modes_ok(A_X, C_X, transpose=True):
+        raise ModelError("the internal plant is not detectable from the driver's senses")
+    R = np.array([[params.q_delta]])
+    Q = np.outer(Cz, Cz)
+    S = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
+
+    proc = task.process_noise(params) / np.sqrt(dt)
+    meas = np.array([getattr(params, ch.noise) for ch in task.channels]) / np.sqrt(dt)
+    Qn = G_X @ np.diag(proc ** 2) @ G_X.T
+    Rn = np.diag(meas ** 2)
+    P = scipy.linalg.solve_discrete_are(A_X.T, C_X.T, Qn, Rn)
+    L = np.linalg.solve(C_X @ P @ C_X.T + Rn, C_X @ P).T
+    return DriverDesign(task, params, dt, plant, K, L, P, A_X, B_X, C_X, d, taps, meas, float(proc[0]))

@@ -1,0 +1,318 @@
+"""The two tasks of the paper as configuration: what the human controls, sees and feels.
+
+A task supplies the blocks of the driver's internal plant (Figure 2, adapted as
+Figure 5 for the pilot), the blocks of the true controlled element, the sensory
+channels and the tracking-error cost output of Eq. (1). The LQG design in
+``lqg.py`` is the same code for every task.
+
+* :class:`PilotTask` -- compensatory tracking (Section 3, Figure 5): the visual
+  channel measures the error ``e = f_t - x``; with motion the canals sense ``dx/dt``;
+  the disturbance is added to the control signal before the controlled element.
+* :class:`DrivingTask` -- steering with preview (Figure 3; Cole, Pick & Odhams 2006):
+  the driver sees the lateral offsets ``e_j = p_j - (y + d_j psi)`` between the path
+  ahead ``p_j`` (a shift register fed by shaped target noise) and a line projected
+  straight ahead; the canals sense yaw rate, the otoliths lateral acceleration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import control
+import numpy as np
+
+from ..errors import ModelError
+from . import sensory
+from .lti import h2_norm, relative_degree, strictly_proper, zoh
+from .params import DriverParams
+from .plant import Block, Combo, shift_register
+
+OMEGA_C = 40.0
+"""Corner frequency [rad/s] of the fast poles that make forcing shaping filters strictly
+proper (about twice the highest excited frequency of the Zaal et al. multisines, 17.6 rad/s)."""
+
+ZAAL_JSON = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "zaal2009a.json"
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A sensory channel: a signal, an optional sensor filter, a delay and a noise parameter."""
+
+    name: str
+    signal: Combo
+    delay: str          # "tau_vi" or "tau_ve"
+    noise: str          # "V_e", "V_omega" or "V_a"
+    sensor: control.TransferFunction | None = None
+
+
+def _block(name, sys, dt, inputs, outputs) -> Block:
+    A, B, C, D = zoh(sys, dt)
+    return Block(name, A, B, C, D, inputs, outputs)
+
+
+def _tf(spec) -> control.TransferFunction:
+    if isinstance(spec, control.TransferFunction):
+        return spec
+    num, den = spec
+    return control.tf(list(np.atleast_1d(num)), list(np.atleast_1d(den)))
+
+
+class _Task:
+    """Shared behaviour; subclasses set the blocks and channels."""
+
+    kind: str
+    control_signal: str
+    output_signal: str
+    target_signal: str
+    forcing_signals: tuple[str, str]
+    channels: tuple[Channel, ...]
+
+    def __init__(self) -> None:
+        self._cache: dict[float, list[Block]] = {}
+
+    @property
+    def cost(self) -> Combo:
+        """Eq. (1) tracking term ``y - f_t``."""
+        return [(self.output_signal, 1.0), (self.target_signal, -1.0)]
+
+    @property
+    def error(self) -> Combo:
+        """Tracking error ``f_t - y`` (what the pilot's display shows)."""
+        return [(self.target_signal, 1.0), (self.output_signal, -1.0)]
+
+    def configure(self, dt: float) -> None:
+        """Fix the step-dependent channels (only the preview task has any)."""
+
+    def sensor_blocks(self, dt: float) -> list[Block]:
+        return [_block(f"sense_{c.name}", c.sensor, dt, [c.signal], [f"{c.name}_sensed"])
+                for c in self.channels if c.sensor is not None]
+
+    def measurement(self, channel: Channel) -> Combo:
+        """The channel's sensed (pre-delay) signal as a combination of internal-plant signals."""
+        return [(f"{channel.name}_sensed", 1.0)] if channel.sensor is not None else channel.signal
+
+    def plant_blocks(self, params: DriverParams, dt: float) -> list[Block]:
+        """Blocks of the internal plant, externals ``("delta_hat", "w", "w_t", "w_d")``."""
+        if dt not in self._cache:
+            self._cache[dt] = self._fixed_blocks(dt)
+        nm = _block("nm", sensory.neuromuscular(params.omega_nm, params.zeta_nm), dt,
+                    [[("delta_hat", 1.0), ("w", 1.0)]], [self.control_signal])
+        return [nm] + self._cache[dt]
+
+    def truth_blocks(self, dt: float) -> list[Block]:
+        """Blocks of the true controlled element, externals ``(control, *forcing_signals)``."""
+        return self._truth_blocks(dt)
+
+    def process_noise(self, params: DriverParams) -> np.ndarray:
+        """Intensities of the plant's white-noise inputs ``(w, w_t, w_d)``."""
+        return np.array([params.W, self.W_t, self.W_d])
+
+
+class PilotTask(_Task):
+    """Compensatory tracking of ``f_t`` with controlled element ``Hc`` (Figure 5 of the paper).
+
+    Parameters
+    ----------
+    Hc : controlled element, a TransferFunction or ``(num, den)``.
+    ft_shaping, fd_shaping : target and disturbance spectra (``f_t = H_ft w_t``,
+        ``f_d = H_fd w_d``, Eqs. (6)-(7)); made strictly proper with fast poles at
+        ``OMEGA_C`` where needed (see ``lti.strictly_proper``).
+    W_t, W_d : intensities of the white noises ``w_t``, ``w_d``.
+    motion : with motion the canals sense the rate ``dx/dt`` (Eq. (3)); without, vision only.
+    """
+
+    kind = "pilot"
+    control_signal = "u"
+    output_signal = "x"
+    target_signal = "f_t"
+    forcing_signals = ("f_t", "f_d")
+
+    def __init__(self, Hc, ft_shaping, fd_shaping, W_t: float, W_d: float, motion: bool = True,
+                 omega_c: float = OMEGA_C) -> None:
+        super().__init__()
+        self.Hc = _tf(Hc)
+        self.motion = bool(motion)
+        if self.motion and relative_degree(self.Hc) < 1:
+            raise ModelError("a pilot task with motion needs a strictly proper controlled element "
+                             "(its rate dx/dt is sensed by the canals)")
+        self.ft_shaping = strictly_proper(_tf(ft_shaping), omega_c)
+        self.fd_shaping = strictly_proper(_tf(fd_shaping), omega_c)
+        if W_t < 0 or W_d < 0:
+            raise ModelError(f"forcing intensities must be >= 0, got W_t={W_t!r}, W_d={W_d!r}")
+        self.W_t, self.W_d = float(W_t), float(W_d)
+        chans = [Channel("e", self.error, "tau_vi", "V_e")]
+        if self.motion:
+            chans.append(Channel("q", [("xdot", 1.0)], "tau_ve", "V_omega", sensory.semicircular_canals()))
+        self.channels = tuple(chans)
+
+    def _vehicle(self) -> control.StateSpace:
+        """``Hc`` with outputs ``x`` and ``dx/dt = C A x + C B u`` (needs ``D = 0``)."""
+        s = control.ss(self.Hc)
+        A, B, C, D = (np.asarray(m, float) for m in (s.A, s.B, s.C, s.D))
+        if relative_degree(self.Hc) >= 1:
+            C2 = np.vstack([C, C @ A])
+            D2 = np.vstack([D, C @ B])
+        else:
+            C2, D2 = C, D
+        return control.ss(A, B, C2, D2)
+
+    def _vehicle_block(self, dt):
+        outs = ["x", "xdot"] if relative_degree(self.Hc) >= 1 else ["x"]
+        return _block("vehicle", self._vehicle(), dt, [[("u", 1.0), ("f_d", 1.0)]], outs)
+
+    def _fixed_blocks(self, dt):
+        return [_block("ft", self.ft_shaping, dt, [[("w_t", 1.0)]], ["f_t"]),
+                _block("fd", self.fd_shaping, dt, [[("w_d", 1.0)]], ["f_d"]),
+                self._vehicle_block(dt), *self.sensor_blocks(dt)]
+
+    def _truth_blocks(self, dt):
+        return [self._vehicle_block(dt)]
+
+    @classmethod
+    def zaal2009a(cls, target_scale: float = 1.0, disturbance_scale: float = 1.0, motion: bool = True,
+                  json_path: str | Path | None = None, omega_c: float = OMEGA_C) -> "PilotTask":
+        """The pitch-tracking task of Zaal et al. (2009a) from ``zaal2009a.json``.
+
+        ``Ha(s)`` keeps the seed paper's sign. Shaping: ``H_ft = Hf^2`` and
+        ``H_fd = Hf^2 / Ha`` with ``Hf = (1 + 0.1 s)/(1 + 0.8 s)`` (the json's note: the
+        seed's Eqs. (6)-(7) lost the square), each made strictly proper by fast poles at
+        ``omega_c`` (``H_ft`` one, ``H_fd`` three). ``W_t``, ``W_d`` are chosen as in
+        Section 3.1: the RMS of white noise through the shaping filter equals the RMS of
+        the multisine (tables scaled by ``target_scale``, ``disturbance_scale``; deg -> rad).
+        """
+        data = json.loads(Path(json_path or ZAAL_JSON).read_text())
+        ce = data["controlled_element"]
+        Ha = control.tf(ce["num"], ce["den"])
+        Hf = control.tf([0.1, 1.0], [0.8, 1.0])
+        ff = data["forcing_functions"]
+        rms = {k: math.sqrt(0.5 * sum(math.radians(a) ** 2 for a in ff[k]["A"])) for k in ("target", "disturbance")}
+        ft = strictly_proper(Hf * Hf, omega_c)
+        fd = strictly_proper(control.minreal(Hf * Hf / Ha, verbose=False), omega_c)
+        W_t = target_scale * rms["target"] / h2_norm(ft)
+        W_d = disturbance_scale * rms["disturbance"] / h2_norm(fd)
+        return cls(Ha, ft, fd, W_t, W_d, motion=motion, omega_c=omega_c)
+
+
+@dataclass(frozen=True)
+class SingleTrack:
+    """Linear single-track (bicycle) model parameters at constant speed ``U``.
+
+    Equations (Rajamani, *Vehicle Dynamics and Control*, 2nd ed., Sec. 2.3), body-frame
+    lateral velocity ``v`` and yaw rate ``r``; road-wheel angle ``delta = delta_sw / steering_ratio``;
+    ``F_w`` a lateral force at ``l_w`` ahead of the centre of gravity:
+    ``m (dv/dt + U r) = Fyf + Fyr + F_w``, ``Iz dr/dt = a Fyf - b Fyr + l_w F_w``,
+    ``Fyf = C_alpha_f (delta - (v + a r)/U)``, ``Fyr = -C_alpha_r (v - b r)/U``,
+    ``dpsi/dt = r``, ``dy/dt = U psi + v``, ``a_y = dv/dt + U r``.
+    Defaults: the bundled ``single_track_linear`` FMU's mid-size car (see vehicle_fmus/README.md).
+    """
+
+    m: float = 1500.0
+    Iz: float = 2500.0
+    a: float = 1.2
+    b: float = 1.5
+    C_alpha_f: float = 80000.0
+    C_alpha_r: float = 80000.0
+    U: float = 22.22
+    steering_ratio: float = 16.0
+    l_w: float = 0.0
+
+    def __post_init__(self):
+        for name in ("m", "Iz", "a", "b", "C_alpha_f", "C_alpha_r", "U", "steering_ratio"):
+            if not getattr(self, name) > 0:
+                raise ModelError(f"vehicle parameter {name} must be > 0, got {getattr(self, name)!r}")
+
+    def state_space(self) -> control.StateSpace:
+        """States ``(v, r, psi, y)``, inputs ``(delta_sw, F_w)``, outputs ``(y, psi, r, a_y)``."""
+        m, Iz, a, b, Cf, Cr, U, i_s, lw = (self.m, self.Iz, self.a, self.b, self.C_alpha_f,
+                                           self.C_alpha_r, self.U, self.steering_ratio, self.l_w)
+        A = np.array([[-(Cf + Cr) / (m * U), (b * Cr - a * Cf) / (m * U) - U, 0, 0],
+                      [(b * Cr - a * Cf) / (Iz * U), -(a * a * Cf + b * b * Cr) / (Iz * U), 0, 0],
+                      [0, 1, 0, 0],
+                      [1, 0, U, 0]])
+        B = np.array([[Cf / (m * i_s), 1 / m], [a * Cf / (Iz * i_s), lw / Iz], [0, 0], [0, 0]])
+        C = np.array([[0, 0, 0, 1], [0, 0, 1, 0], [0, 1, 0, 0],
+                      [A[0, 0], A[0, 1] + U, 0, 0]])
+        D = np.array([[0, 0], [0, 0], [0, 0], [B[0, 0], B[0, 1]]])
+        return control.ss(A, B, C, D)
+
+
+class DrivingTask(_Task):
+    """Path following with preview (Figure 3; Cole, Pick & Odhams 2006).
+
+    Parameters
+    ----------
+    vehicle : the driver's internal single-track model (or any ``control.StateSpace``
+        with inputs ``(delta_sw, F_w)`` and outputs ``(y, psi, r, a_y)``, e.g. from ``linearize``).
+    speed : forward speed [m/s] that spaces the preview points (``d_j = j U dt``).
+    preview_time : preview horizon [s]; points at every model step up to it.
+    ft_shaping, W_t : spectrum and intensity of the target path's lateral position
+        entering the preview register at the horizon [m].
+    fd_shaping, W_d : spectrum and intensity of the lateral disturbance force [N].
+    """
+
+    kind = "driving"
+    control_signal = "delta_sw"
+    output_signal = "y"
+    target_signal = "p_0"
+    forcing_signals = ("p_far", "F_w")
+
+    def __init__(self, vehicle: SingleTrack | control.StateSpace = SingleTrack(), speed: float | None = None,
+                 preview_time: float = 1.0, ft_shaping=((1.0,), (0.25, 1.0, 1.0)), W_t: float = 1.0,
+                 fd_shaping=((1.0,), (0.5, 1.0)), W_d: float = 300.0, omega_c: float = OMEGA_C) -> None:
+        super().__init__()
+        self.vehicle = vehicle
+        self.speed = float(speed if speed is not None else getattr(vehicle, "U", 0.0))
+        if not self.speed > 0:
+            raise ModelError(f"driving task speed must be > 0 m/s, got {self.speed!r}")
+        if not preview_time >= 0:
+            raise ModelError(f"preview_time must be >= 0 s, got {preview_time!r}")
+        self.preview_time = float(preview_time)
+        self.ft_shaping = strictly_proper(_tf(ft_shaping), omega_c)
+        self.fd_shaping = strictly_proper(_tf(fd_shaping), omega_c)
+        self.W_t, self.W_d = float(W_t), float(W_d)
+        self._channels_dt: float | None = None
+
+    def preview_points(self, dt: float) -> int:
+        return int(round(self.preview_time / dt)) + 1
+
+    def preview_distances(self, dt: float) -> np.ndarray:
+        return np.arange(self.preview_points(dt)) * self.speed * dt
+
+    def configure(self, dt: float) -> None:
+        """Fix the preview channels for step ``dt`` (the preview spacing depends on it)."""
+        if self._channels_dt == dt:
+            return
+        d = self.preview_distances(dt)
+        vis = [Channel(f"e_{j}", [(f"p_{j}", 1.0), ("y", -1.0), ("psi", -float(dj))], "tau_vi", "V_e")
+               for j, dj in enumerate(d)]
+        self.channels = tuple(vis + [
+            Channel("r", [("r", 1.0)], "tau_ve", "V_omega", sensory.semicircular_canals()),
+            Channel("a_y", [("a_y", 1.0)], "tau_ve", "V_a", sensory.otoliths())])
+        self._channels_dt = dt
+
+    def _vehicle_sys(self) -> control.StateSpace:
+        return self.vehicle.state_space() if isinstance(self.vehicle, SingleTrack) else self.vehicle
+
+    def _vehicle_block(self, dt):
+        return _block("vehicle", self._vehicle_sys(), dt, [[("delta_sw", 1.0)], [("F_w", 1.0)]],
+                      ["y", "psi", "r", "a_y"])
+
+    def _path_block(self, dt):
+        n = self.preview_points(dt)
+        A, B, C, D = shift_register(n)
+        return Block("path", A, B, C, D, [[("p_far", 1.0)]], [f"p_{j}" for j in range(n)])
+
+    def _fixed_blocks(self, dt):
+        self.configure(dt)
+        return [_block("fd", self.fd_shaping, dt, [[("w_d", 1.0)]], ["F_w"]),
+                self._vehicle_block(dt),
+                _block("ft", self.ft_shaping, dt, [[("w_t", 1.0)]], ["p_far"]),
+                self._path_block(dt), *self.sensor_blocks(dt)]
+
+    def _truth_blocks(self, dt):
+        self.configure(dt)
+        return [self._vehicle_block(dt), self._path_block(dt)]
