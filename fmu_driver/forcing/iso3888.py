@@ -83,8 +83,9 @@ class Gate:
 
 def _smootherstep(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``s(u) = 10u^3 - 15u^4 + 6u^5`` and ``ds/du`` (C2 transition from 0 to 1)."""
-    u = np.clip(u, 0.0, 1.0)
-    return u**3 * (10.0 - 15.0 * u + 6.0 * u**2), 30.0 * u**2 * (1.0 - u) ** 2
+    u = np.minimum(np.maximum(u, 0.0), 1.0)
+    u2, v = u * u, 1.0 - u
+    return u2 * u * (10.0 + u * (6.0 * u - 15.0)), 30.0 * u2 * v * v
 
 
 class DoubleLaneChange(TargetPath):
@@ -95,32 +96,27 @@ class DoubleLaneChange(TargetPath):
         self.x_range = (gates[0].x0, gates[-1].x1)
         self.cone_base_diameter = float(cone_base_diameter)
         self.cone_spacing = cone_spacing
-        # centre-line knots: (x_a, y_a) -> (x_b, y_b) transitions between consecutive gates
-        self._gaps = [(a.x1, b.x0, a.centre, b.centre) for a, b in zip(gates[:-1], gates[1:]) if b.x0 > a.x1]
+        # centre-line segments [x_k, x_k+1]: y = ya + (yb - ya) s(u); ya == yb inside gates
+        knots, ya, yb = [gates[0].x0], [], []
+        for i, g in enumerate(gates):
+            if i > 0 and g.x0 > gates[i - 1].x1:  # free section: transition
+                knots.append(g.x0)
+                ya.append(gates[i - 1].centre)
+                yb.append(g.centre)
+            knots.append(g.x1)
+            ya.append(g.centre)
+            yb.append(g.centre)
+        self._knots, self._ya, self._yb = np.array(knots), np.array(ya), np.array(yb)
+        self._seg_len = np.diff(self._knots)
         self.left_cones, self.right_cones = self._cones()
 
     # ---------------------------------------------------------------- centre-line
-    def _gate_centre(self, x: np.ndarray) -> np.ndarray:
-        out = np.full_like(x, self.gates[0].centre)
-        for g in self.gates:
-            out = np.where(x >= g.x0, g.centre, out)
-        return out
-
-    def _y_inside(self, x):
-        y = self._gate_centre(x)
-        for xa, xb, ya, yb in self._gaps:
-            inside = (x > xa) & (x < xb)
-            s, _ = _smootherstep((x - xa) / (xb - xa))
-            y = np.where(inside, ya + (yb - ya) * s, y)
-        return y
-
-    def _slope_inside(self, x):
-        dy = np.zeros_like(x)
-        for xa, xb, ya, yb in self._gaps:
-            inside = (x > xa) & (x < xb)
-            _, ds = _smootherstep((x - xa) / (xb - xa))
-            dy = np.where(inside, (yb - ya) * ds / (xb - xa), dy)
-        return dy
+    def _eval(self, x):
+        k = np.searchsorted(self._knots, x, side="right") - 1
+        k = np.minimum(np.maximum(k, 0), self._seg_len.size - 1)
+        s, ds = _smootherstep((x - self._knots[k]) / self._seg_len[k])
+        dy = self._yb[k] - self._ya[k]
+        return self._ya[k] + dy * s, dy * ds / self._seg_len[k]
 
     # ---------------------------------------------------------------- lanes and cones
     def lane_bounds(self, x):

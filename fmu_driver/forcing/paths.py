@@ -49,24 +49,22 @@ class TargetPath(ABC):
     x_range: tuple[float, float]
 
     @abstractmethod
-    def _y_inside(self, x: np.ndarray) -> np.ndarray:
-        """``y`` for ``x`` within ``x_range``."""
+    def _eval(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(y, dy/dx)`` for ``x`` within ``x_range``."""
 
-    @abstractmethod
-    def _slope_inside(self, x: np.ndarray) -> np.ndarray:
-        """``dy/dx`` for ``x`` within ``x_range``."""
+    def _clip(self, x) -> tuple[np.ndarray, np.ndarray]:
+        xa = np.asarray(x, dtype=float)
+        return xa, np.minimum(np.maximum(xa, self.x_range[0]), self.x_range[1])
 
     def y(self, x):
         """Lateral position [m] at ``x`` [m]; straight along the end tangents outside ``x_range``."""
-        xa = np.asarray(x, dtype=float)
-        xc = np.clip(xa, *self.x_range)
-        out = self._y_inside(xc) + self._slope_inside(xc) * (xa - xc)
-        return _as_result(x, out)
+        xa, xc = self._clip(x)
+        y, dy = self._eval(xc)
+        return _as_result(x, y + dy * (xa - xc))
 
     def slope(self, x):
         """``dy/dx`` at ``x`` (the end slope outside ``x_range``)."""
-        xa = np.asarray(x, dtype=float)
-        return _as_result(x, self._slope_inside(np.clip(xa, *self.x_range)))
+        return _as_result(x, self._eval(self._clip(x)[1])[1])
 
     def heading(self, x):
         """Path heading ``atan(dy/dx)`` [rad] at ``x``."""
@@ -88,11 +86,8 @@ class StraightPath(TargetPath):
             raise ModelError(f"straight path: expected finite y0 and x_range (x0 < x1), got {y0!r}, {x_range!r}")
         self.y0, self.x_range = float(y0), (float(x_range[0]), float(x_range[1]))
 
-    def _y_inside(self, x):
-        return np.full_like(x, self.y0)
-
-    def _slope_inside(self, x):
-        return np.zeros_like(x)
+    def _eval(self, x):
+        return np.full_like(x, self.y0), np.zeros_like(x)
 
 
 INTERPOLATIONS = ("pchip", "cubic")
@@ -138,11 +133,8 @@ class WaypointPath(TargetPath):
             self._spline = scipy.interpolate.CubicSpline(xa, ya)
         self._dspline = self._spline.derivative()
 
-    def _y_inside(self, x):
-        return self._spline(x)
-
-    def _slope_inside(self, x):
-        return self._dspline(x)
+    def _eval(self, x):
+        return self._spline(x), self._dspline(x)
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike, kind: str = "pchip") -> "WaypointPath":
