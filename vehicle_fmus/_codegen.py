@@ -114,12 +114,11 @@ def fmi2_model_description(spec: ModelSpec, token: str, sources: list[str]) -> s
     for v in spec.variables:
         if v.causality == "output":
             ET.SubElement(outs, "Unknown", {"index": str(index(v)), **_deps(spec, v, index)})
-    ders = ET.SubElement(ms, "Derivatives")
-    for v in spec.derivatives:
-        ET.SubElement(ders, "Unknown", {"index": str(index(v))})
-    inits = ET.SubElement(ms, "InitialUnknowns")
-    for v in _initial_unknowns(spec):
-        ET.SubElement(inits, "Unknown", {"index": str(index(v))})
+    for tag, unknowns in (("Derivatives", spec.derivatives), ("InitialUnknowns", _initial_unknowns(spec))):
+        if unknowns:  # the schema wants at least one Unknown in each element present
+            el = ET.SubElement(ms, tag)
+            for v in unknowns:
+                ET.SubElement(el, "Unknown", {"index": str(index(v))})
     return _tostring(root)
 
 

@@ -39,7 +39,7 @@ VfStatus vf_fail(VfInstance *c, const char *fmt, ...)
     return VF_ERROR;
 }
 
-VfInstance *vf_new(const char *name, int is_cs, VfLogger log, void *env, void *logger_fn, int logging_on)
+VfInstance *vf_new(const char *name, int is_cs, VfLogger log, void *env, void (*logger_fn)(void), int logging_on)
 {
     VfInstance *c = (VfInstance *)calloc(1, sizeof(VfInstance));
     if (!c) return NULL;
@@ -237,7 +237,7 @@ static void integrate(VfInstance *c, double *x, double h)
 #else
     /* Classical fixed-step RK4 (Butcher 2008, Numerical Methods for ODEs, Sec. 235),
      * n = ceil(h / MAX_SUBSTEP) equal sub-steps, inputs held over the step. */
-    double k1[NX], k2[NX], k3[NX], k4[NX], xt[NX];
+    double k1[NX > 0 ? NX : 1], k2[NX > 0 ? NX : 1], k3[NX > 0 ? NX : 1], k4[NX > 0 ? NX : 1], xt[NX > 0 ? NX : 1];
     int n = (int)ceil(h / MAX_SUBSTEP - 1e-9);
     if (n < 1) n = 1;
     double dt = h / n;

@@ -46,7 +46,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                            MODEL_NAME ": GUID mismatch: the modelDescription.xml does not belong to this binary");
         return NULL;
     }
-    VfInstance *c = vf_new(instanceName, fmuType == fmi2CoSimulation, log2_adapter, env, (void *)logger, loggingOn);
+    VfInstance *c = vf_new(instanceName, fmuType == fmi2CoSimulation, log2_adapter, env, (void (*)(void))logger, loggingOn);
     return (fmi2Component)c;
 }
 

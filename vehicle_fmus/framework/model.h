@@ -34,7 +34,7 @@ typedef struct VfInstance {
     int logging_on;
     VfLogger log;
     void *env;        /* host environment pointer */
-    void *logger_fn;  /* host logger (FMI-version specific type) */
+    void (*logger_fn)(void); /* host logger, cast back to its FMI-version specific type */
     VfSnapshot s;
     int outputs_stale;    /* derived outputs need recomputing */
     int params_changed;   /* parameter-dependent caches need recomputing */
@@ -48,7 +48,7 @@ typedef struct VfInstance {
 #define V(c, name) ((c)->s.v[VR_##name])
 
 /* ---- core.c: what the adapters call ---- */
-VfInstance *vf_new(const char *name, int is_cs, VfLogger log, void *env, void *logger_fn, int logging_on);
+VfInstance *vf_new(const char *name, int is_cs, VfLogger log, void *env, void (*logger_fn)(void), int logging_on);
 void vf_free(VfInstance *c);
 void vf_reset(VfInstance *c);
 void vf_log(VfInstance *c, VfStatus status, const char *fmt, ...);
