@@ -61,7 +61,7 @@ def test_multisine_from_inline_table_deg_and_period():
         ({"n": [1, 2], "A": [1], "A_unit": "m", "phi": [0, 0], "w0": 1.0}, "task.target.A"),
         ({"n": [1], "A": [1], "A_unit": "degrees", "phi": [0], "w0": 1.0}, "task.target.A_unit"),
         ({"n": [1], "A": [1], "A_unit": "rad", "phi": [0]}, "task.target.w0"),
-        ({"n": [1], "A": [1], "A_unit": "rad", "phi": [0], "w0": 1.0, "amp": 2}, "task.target.amp"),
+        ({"n": [1], "A": [1], "A_unit": "rad", "phi": [0], "w0": 1.0, "phase": 2}, "task.target.phase"),
         ({"n": [1], "A": ["x"], "A_unit": "rad", "phi": [0], "w0": 1.0}, "task.target.A"),
     ],
 )
@@ -69,6 +69,8 @@ def test_multisine_table_errors_name_file_and_key(table, key):
     with pytest.raises(ScenarioError) as err:
         Multisine.from_table(table, file="s.toml", key="task.target")
     assert str(err.value).startswith(f"s.toml: [{key}]")
+    if key.endswith("phase"):
+        assert "did you mean 'phi'?" in str(err.value)
 
 
 def test_multisine_rejects_bad_parameters_and_files(tmp_path):

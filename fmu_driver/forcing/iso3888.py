@@ -1,8 +1,7 @@
 """The ISO 3888-1 double lane-change track: lane limits, cones, a smooth target centre-line.
 
 Track (ISO 3888-1:1999 "Passenger cars -- Test track for a severe lane-change manoeuvre --
-Part 1: Double lane-change", Table 1; unchanged in ISO 3888-1:2018), vehicle width ``b``
-[m] (without mirrors):
+Part 1: Double lane-change", Table 1), vehicle width ``b`` [m]:
 
 =======  ==========  =============  =====================
 section  length [m]  lane offset    lane width [m]
@@ -15,10 +14,11 @@ section  length [m]  lane offset    lane width [m]
 6        15          --             1.3 b + 0.25
 =======  ==========  =============  =====================
 
-Total length 125 m.  The figures as reproduced publicly: Project Chrono's
-``demo_VEH_HMMWV_DoubleLaneChange.cpp`` (sections 1-5 with these lengths, widths and the
-3.5 m offset) and a MATLAB implementation (ChaoHuang90/newpath ``define_manoeuvre2711.m``:
-the same widths, section 2 spanning ``lane 3 width + 3.5 m``, sections 5+6 as 30 m).
+Total length 125 m.  The standard's text (nor its 2018 edition) was not available here; the
+figures are those reproduced publicly: Project Chrono's ``demo_VEH_HMMWV_DoubleLaneChange.cpp``
+(sections 1-5 with these lengths, the three widths and the 3.5 m offset) and a MATLAB
+implementation (ChaoHuang90/newpath ``define_manoeuvre2711.m``: the widths of sections 1 and
+3, section 2 spanning ``lane 3 width + 3.5 m``, sections 5+6 together 30 m).
 
 Assumptions (documented because the public sources differ):
 

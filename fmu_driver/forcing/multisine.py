@@ -8,6 +8,7 @@ frequency ``w0 = 2 pi / T_m`` so that the signal is periodic in the measurement 
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import os
@@ -138,7 +139,9 @@ class Multisine:
         allowed = {"n", "A", "A_unit", "phi", "phi_unit", "w0", "period"}
         for k in table:
             if k not in allowed:
-                fail(k, f"unknown key; expected one of {sorted(allowed)}")
+                close = difflib.get_close_matches(str(k), sorted(allowed), n=1, cutoff=0.5)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                fail(k, f"unknown key; {hint}expected one of {sorted(allowed)}")
         for k in ("n", "A", "A_unit", "phi"):
             if k not in table:
                 fail(k, "missing; a multisine table needs n, A, A_unit, phi and w0 or period")
@@ -171,6 +174,7 @@ class Multisine:
         if problem is not None:
             fail(*problem)
         return cls(table["n"], A, phi, float(w0))
+
 
 def zaal2009a(
     path: str | os.PathLike | None = None,
