@@ -1,0 +1,313 @@
+"""The fixed-step co-simulation master.
+
+Order of evaluation at every communication point ``t_k = t0 + k h`` (k = 0 .. N-1), the
+Jacobi scheme of FMI co-simulation (e.g. Gomes et al., "Co-simulation: a survey", ACM Computing
+Surveys 51(3), 2018, Sec. 3.2):
+
+1. **outputs** ``get`` from every component (their values at ``t_k``), in component order;
+2. **check**: every exchanged value finite, else :class:`FmuError` naming component, variable, t;
+3. **record** the row of time ``t_k`` (sinks receive it in blocks of ``chunk`` rows);
+4. **connections**: ``input = gain * output + offset`` for every connection;
+5. **inputs** ``set`` on every component that has connected inputs;
+6. **do_step(t_k, h)** on every component, in component order.
+
+No component sees another's output of the same step before it is computed, so there is no
+algebraic loop to solve: the driver's output at ``t_k`` was computed in its ``do_step`` of the
+previous step from measurements up to ``t_{k-1}`` (its perceptual delays are at least one step),
+and the vehicle's outputs at ``t_k`` are its state at ``t_k``. The recorded rows are k = 0..N-1;
+the state reached at ``t0 + N h`` is not recorded.
+
+On an :class:`FmuError` (a failing ``do_step``, a non-finite signal) or ``KeyboardInterrupt`` the
+run stops at that step; rows already complete are written to the sinks, every sink is closed with
+a one-line status, every component is terminated, and the error is re-raised.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time as _time
+from dataclasses import dataclass, field
+from typing import Sequence, TextIO
+
+import numpy as np
+
+from ..errors import FmuDriverError, FmuError
+from ..record.sink import RunInfo, Signal, Sink
+from .fmu_component import suggest
+from .protocol import Component
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``target = gain * source + offset``; both named ``"component.variable"``."""
+
+    source: str
+    target: str
+    gain: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the recorded columns (rows k = 0 .. n_steps-1) and why it ended."""
+
+    names: list[str]
+    signals: list[Signal]
+    step: np.ndarray
+    time: np.ndarray
+    values: np.ndarray
+    status: str = "ok"
+    wall_time: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Column ``"component.variable"``."""
+        try:
+            return self.values[:, self.names.index(name)]
+        except ValueError:
+            raise KeyError(f"no recorded signal {name!r}{suggest(name, self.names)}") from None
+
+
+def split_name(name: str, components: dict[str, Component]) -> tuple[Component, str]:
+    """``"comp.var"`` -> (component, var); unknown component names get a "did you mean"."""
+    comp, dot, var = name.partition(".")
+    if not dot or not var:
+        raise FmuError(f"signal {name!r} must be written 'component.variable'")
+    if comp not in components:
+        raise FmuError(f"signal {name!r}: no component {comp!r}{suggest(comp, list(components))}; "
+                       f"components are: {', '.join(components)}")
+    return components[comp], var
+
+
+def _check_variable(c: Component, var: str, kind: str) -> None:
+    names = [v.name for v in (c.outputs if kind == "output" else c.inputs)]
+    if var in names:
+        return
+    lookup = getattr(c, "variable", None)
+    if lookup is not None:  # an FMU: any (Real) variable may be read; unknown ones list all
+        v = lookup(var)
+        if kind == "output" or v.causality == "input":
+            return
+        raise FmuError(f"{c.name}: variable {var!r} is a {v.causality}, not an input; "
+                       f"inputs are: {', '.join(names) or 'none'}")
+    raise FmuError(f"{c.name}: no {kind} {var!r}{suggest(var, names)}; its {kind}s are: "
+                   f"{', '.join(names) or 'none'}")
+
+
+class Master:
+    """Steps components at a fixed communication step and streams the signals to sinks.
+
+    Parameters
+    ----------
+    components
+        Participants, stepped in this order; names must be unique.
+    connections
+        :class:`Connection` list; each input at most once.
+    h
+        Communication step [s].
+    sinks
+        Receivers of the recorded rows (:class:`~fmu_driver.record.sink.Sink`).
+    record
+        ``[("comp.var", Signal), ...]`` to record; default every output of every component as
+        ``Signal("/comp/var", unit)``.
+    chunk
+        Rows per ``sink.write`` call.
+    info
+        Run metadata for ``sink.open``.
+    progress
+        Show progress on stderr: ``True``, ``False``, or ``None`` = only when stderr is a TTY.
+    """
+
+    def __init__(self, components: Sequence[Component], connections: Sequence[Connection],
+                 h: float, sinks: Sequence[Sink] = (),
+                 record: Sequence[tuple[str, Signal]] | None = None, chunk: int = 500,
+                 info: RunInfo | None = None, progress: bool | None = None,
+                 progress_stream: TextIO | None = None) -> None:
+        if not (isinstance(h, (int, float)) and h > 0 and math.isfinite(h)):
+            raise FmuError(f"communication step h must be a positive number, got {h!r}")
+        if chunk < 1:
+            raise FmuError(f"chunk must be >= 1, got {chunk}")
+        self.h = float(h)
+        self.components = list(components)
+        self.by_name: dict[str, Component] = {}
+        for c in self.components:
+            if c.name in self.by_name:
+                raise FmuError(f"two components are named {c.name!r}")
+            self.by_name[c.name] = c
+        self.sinks = list(sinks)
+        self.chunk = int(chunk)
+        self.info = info or RunInfo()
+        self.progress = progress
+        self.progress_stream = progress_stream or sys.stderr
+
+        # every component's read list: its outputs, plus FMU variables named by connections/record
+        reads: dict[str, list[str]] = {c.name: [v.name for v in c.outputs] for c in self.components}
+        units: dict[str, str] = {f"{c.name}.{v.name}": v.unit for c in self.components
+                                 for v in c.outputs}
+
+        def read_index(name: str) -> None:
+            c, var = split_name(name, self.by_name)
+            _check_variable(c, var, "output")
+            if var not in reads[c.name]:
+                reads[c.name].append(var)
+
+        for con in connections:
+            read_index(con.source)
+        if record is None:
+            record = [(f"{c.name}.{v.name}", Signal(f"/{c.name}/{v.name}", v.unit))
+                      for c in self.components for v in c.outputs]
+        for name, _ in record:
+            read_index(name)
+        self._reads = {k: tuple(v) for k, v in reads.items()}
+        self.all_names: list[str] = [f"{c.name}.{v}" for c in self.components
+                                     for v in self._reads[c.name]]
+        pos = {n: i for i, n in enumerate(self.all_names)}
+        self._slices = []
+        start = 0
+        for c in self.components:
+            n = len(self._reads[c.name])
+            self._slices.append((c, self._reads[c.name], start, start + n))
+            start += n
+        self._n_all = start
+
+        # connections grouped per target component
+        targets: dict[str, list[tuple[str, int, float, float]]] = {}
+        seen: set[str] = set()
+        for con in connections:
+            c, var = split_name(con.target, self.by_name)
+            _check_variable(c, var, "input")
+            if con.target in seen:
+                raise FmuError(f"input {con.target!r} is connected twice")
+            seen.add(con.target)
+            for what, val in (("gain", con.gain), ("offset", con.offset)):
+                if not (isinstance(val, (int, float)) and math.isfinite(val)):
+                    raise FmuError(f"connection {con.source} -> {con.target}: {what} must be a "
+                                   f"finite number, got {val!r}")
+            targets.setdefault(c.name, []).append((var, pos[con.source], float(con.gain),
+                                                   float(con.offset)))
+        self._inputs = []
+        for c in self.components:
+            if c.name in targets:
+                rows = targets[c.name]
+                gain = np.array([r[2] for r in rows])
+                off = np.array([r[3] for r in rows])
+                plain = bool(np.all(gain == 1.0) and np.all(off == 0.0))
+                self._inputs.append((c, tuple(r[0] for r in rows),
+                                     np.array([r[1] for r in rows], dtype=np.intp),
+                                     gain, off, plain))
+        self.connections = list(connections)
+        self.record_names = [n for n, _ in record]
+        self.signals = [s if s.unit or not units.get(n) else
+                        Signal(s.path, units[n], s.description, s.group) for n, s in record]
+        self._rec_idx = np.array([pos[n] for n in self.record_names], dtype=np.intp)
+
+    # ------------------------------------------------------------------ run
+    def run(self, duration: float, t0: float = 0.0) -> RunResult:
+        """Run ``round(duration / h)`` steps from ``t0``; see the module docstring for the order."""
+        if not (duration > 0 and math.isfinite(duration)):
+            raise FmuError(f"duration must be a positive number of seconds, got {duration!r}")
+        n = int(round(duration / self.h))
+        if n < 1:
+            raise FmuError(f"duration {duration} s is shorter than one step h = {self.h} s")
+        h = self.h
+        rec = np.empty((n, len(self.record_names)))
+        times = t0 + h * np.arange(n)
+        steps = np.arange(n, dtype=np.int64)
+        y = np.empty(self._n_all)
+        zeros = np.zeros(self._n_all)
+        rec_idx = self._rec_idx
+        slices = self._slices
+        inputs = self._inputs
+        comps = self.components
+        chunk = self.chunk
+        show = self.progress if self.progress is not None else self.progress_stream.isatty()
+        show_every = max(1, n // 100) if show else n + 1
+        written = 0
+        k = 0
+        n_rec = 0
+        status = "ok"
+        wall0 = _time.perf_counter()
+        opened: list[Sink] = []
+        try:
+            for s in self.sinks:
+                s.open(self.info, self.signals)
+                opened.append(s)
+            for c in comps:
+                c.setup(t0)
+            for k in range(n):
+                t = times[k]
+                for c, names, a, b in slices:
+                    if b > a:
+                        y[a:b] = c.get(names)
+                if y.dot(zeros) != 0.0:  # NaN or Inf anywhere (finite * 0 == 0)
+                    self._raise_nonfinite(y, t)
+                rec[k] = y.take(rec_idx)
+                n_rec = k + 1
+                for c, names, idx, gain, off, plain in inputs:
+                    u = y.take(idx)
+                    if not plain:
+                        u = u * gain + off
+                    c.set(names, u)
+                for c in comps:
+                    c.do_step(t, h)
+                if n_rec - written >= chunk:
+                    self._write(opened, steps, times, rec, written, n_rec)
+                    written = n_rec
+                if show and k % show_every == 0:
+                    self._show(k, n, t)
+        except KeyboardInterrupt:
+            status = f"interrupted at t={times[k]:.6g} s"
+            raise
+        except FmuDriverError as err:
+            status = str(err)
+            raise
+        except Exception as err:
+            status = f"{type(err).__name__}: {err}"
+            raise
+        finally:
+            # rows 0 .. n_rec-1 hold valid outputs (a non-finite row is never recorded)
+            self._finish(opened, steps, times, rec, written, n_rec, status)
+            if show:
+                self.progress_stream.write("\r" + " " * 60 + "\r")
+            self.wall_time = _time.perf_counter() - wall0
+        return RunResult(self.record_names, self.signals, steps, times, rec, status,
+                         self.wall_time)
+
+    def partial_result(self) -> RunResult | None:
+        """The rows recorded before a failure (set by :meth:`run` when it raises), else ``None``."""
+        return getattr(self, "_partial", None)
+
+    def _write(self, sinks, steps, times, rec, a, b) -> None:
+        if b > a:
+            for s in sinks:
+                s.write(steps[a:b], times[a:b], rec[a:b])
+
+    def _finish(self, sinks, steps, times, rec, written, k_done, status) -> None:
+        try:
+            if k_done > written:
+                self._write(sinks, steps, times, rec, written, k_done)
+        finally:
+            for s in sinks:
+                try:
+                    s.close(status)
+                except Exception as err:  # a failing close must not hide the run's own error
+                    print(f"warning: closing sink {type(s).__name__} failed: {err}",
+                          file=sys.stderr)
+            for c in self.components:
+                try:
+                    c.terminate()
+                except Exception:
+                    pass
+            self._partial = RunResult(self.record_names, self.signals, steps[:k_done],
+                                      times[:k_done], rec[:k_done], status)
+
+    def _raise_nonfinite(self, y: np.ndarray, t: float) -> None:
+        bad = int(np.flatnonzero(~np.isfinite(y))[0])
+        name = self.all_names[bad]
+        comp, var = name.split(".", 1)
+        raise FmuError(f"{comp}: output {var!r} is {y[bad]} at t={t:.6g} s")
+
+    def _show(self, k: int, n: int, t: float) -> None:
+        self.progress_stream.write(f"\r  t = {t:8.2f} s  ({100 * k // n:3d} %)")
+        self.progress_stream.flush()
