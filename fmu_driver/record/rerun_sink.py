@@ -83,6 +83,7 @@ class RerunSink:
         self._trajectory: list[np.ndarray] = []
         self._last: tuple[int, float] | None = None
         self._warned = False
+        self._flushing = True
         self._closed = True
 
     # -- Sink protocol ---------------------------------------------------------------
@@ -93,7 +94,7 @@ class RerunSink:
         self._signals, self._info = list(signals), info
         self._pose_idx = self._pose_indices(info)
         self._buf, self._buffered, self._trajectory, self._last = [], 0, [], None
-        self._closed = False
+        self._closed, self._flushing = False, True
 
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
         sinks: list[Any] = []
@@ -148,11 +149,8 @@ class RerunSink:
             if self._last is not None and status != "ok":
                 self._log_status_event(status)
         finally:
+            self._flush()
             self._rec = None
-            try:
-                rec.flush(timeout_sec=5.0)
-            except RuntimeError as err:  # a viewer that went away: the file is still complete
-                self._warn(f"rerun: viewer at {self.viewer_url} stopped receiving ({str(err).splitlines()[0]})")
             rec.disconnect()
 
     # -- chunks ------------------------------------------------------------------------
@@ -170,6 +168,17 @@ class RerunSink:
         if self._pose_idx is not None:
             self._send_pose(step, time, values)
         self._last = (int(step[-1]), float(time[-1]))
+        self._flush()
+
+    def _flush(self) -> None:
+        """Push the sent chunks to the file (and viewer): a crash later cannot lose them."""
+        if self._rec is None or not self._flushing:
+            return
+        try:
+            self._rec.flush(timeout_sec=2.0)
+        except RuntimeError as err:  # a viewer that stopped answering; keep the file going
+            self._flushing = False
+            self._warn(f"rerun: viewer at {self.viewer_url} stopped receiving ({str(err).splitlines()[0]})")
 
     def _send_pose(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
         ix, iy, ipsi = self._pose_idx  # type: ignore[misc]
