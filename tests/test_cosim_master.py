@@ -153,8 +153,8 @@ def test_fmu_failure_half_way_leaves_valid_results(lti_fmus, tmp_path):
     with pytest.raises(FmuError, match=r"^vehicle: fmi3DoStep failed at t=0.5 s \(status ERROR\)"):
         master.run(2.0)
     data = read_results(tmp_path / "results.parquet")
-    assert data["time"][-1] == pytest.approx(0.5)  # the row of the failing step was complete
-    assert len(data["time"]) == 51
+    assert data["time"][-1] == pytest.approx(0.49)  # rows before the failing step
+    assert len(data["time"]) == 50
     assert np.all(np.isfinite(data["/vehicle/pitch"]))
     meta = results_metadata(tmp_path / "results.parquet")
     assert meta["status"].startswith("vehicle: fmi3DoStep failed at t=0.5 s")
@@ -184,8 +184,8 @@ def test_keyboard_interrupt_flushes_and_closes(lti_fmus):
         master.run(1.0)
     assert sink.status == "interrupted at t=0.4 s"
     steps = np.concatenate([b[0] for b in sink.blocks])
-    np.testing.assert_array_equal(steps, np.arange(41))
-    assert [len(b[0]) for b in sink.blocks] == [16, 16, 9]
+    np.testing.assert_array_equal(steps, np.arange(40))
+    assert [len(b[0]) for b in sink.blocks] == [16, 16, 8]
 
 
 def test_blocks_and_signals(lti_fmus):

@@ -6,10 +6,15 @@ Surveys 51(3), 2018, Sec. 3.2):
 
 1. **outputs** ``get`` from every component (their values at ``t_k``), in component order;
 2. **check**: every exchanged value finite, else :class:`FmuError` naming component, variable, t;
-3. **record** the row of time ``t_k`` (sinks receive it in blocks of ``chunk`` rows);
+3. **record** the outputs of time ``t_k``;
 4. **connections**: ``input = gain * output + offset`` for every connection;
 5. **inputs** ``set`` on every component that has connected inputs;
-6. **do_step(t_k, h)** on every component, in component order.
+6. **do_step(t_k, h)** on every component, in component order;
+7. **diagnostics**: components with a ``diagnostics`` list (e.g. the driver's percepts and
+   estimates, which depend on the inputs of ``t_k``) are read with ``get_diagnostics(names)``
+   and recorded in the same row ``t_k``; diagnostics are logged, never exchanged.
+   Sinks receive complete rows in blocks of ``chunk`` rows: exchanged outputs first, then
+   diagnostics grouped per component.
 
 No component sees another's output of the same step before it is computed, so there is no
 algebraic loop to solve: the driver's output at ``t_k`` was computed in its ``do_step`` of the
@@ -18,7 +23,7 @@ and the vehicle's outputs at ``t_k`` are its state at ``t_k``. The recorded rows
 the state reached at ``t0 + N h`` is not recorded.
 
 On an :class:`FmuError` (a failing ``do_step``, a non-finite signal) or ``KeyboardInterrupt`` the
-run stops at that step; rows already complete are written to the sinks, every sink is closed with
+run stops at that step; the rows completed before it (0 .. k-1) are written to the sinks, every sink is closed with
 a one-line status, every component is terminated, and the error is re-raised.
 """
 
@@ -146,19 +151,49 @@ class Master:
         units: dict[str, str] = {f"{c.name}.{v.name}": v.unit for c in self.components
                                  for v in c.outputs}
 
-        def read_index(name: str) -> None:
+        diag_names = {c.name: [v.name for v in getattr(c, "diagnostics", ())]
+                      for c in self.components}
+
+        def read_index(name: str) -> bool:
+            """Register ``name`` for reading; True if it is an output, False a diagnostic."""
             c, var = split_name(name, self.by_name)
+            if var in diag_names[c.name] and var not in reads[c.name]:
+                return False
             _check_variable(c, var, "output")
             if var not in reads[c.name]:
                 reads[c.name].append(var)
+            return True
 
         for con in connections:
+            c, var = split_name(con.source, self.by_name)
+            if var in diag_names[c.name] and var not in reads[c.name]:
+                raise FmuError(f"{con.source} is a diagnostic (computed during the step), "
+                               f"it cannot feed a connection")
             read_index(con.source)
         if record is None:
             record = [(f"{c.name}.{v.name}", Signal(f"/{c.name}/{v.name}", v.unit))
                       for c in self.components for v in c.outputs]
-        for name, _ in record:
-            read_index(name)
+            record += [(f"{c.name}.{v.name}", Signal(f"/{c.name}/{v.name}", v.unit))
+                       for c in self.components for v in getattr(c, "diagnostics", ())]
+            units.update({f"{c.name}.{v.name}": v.unit for c in self.components
+                          for v in getattr(c, "diagnostics", ())})
+        else:
+            units.update({f"{c.name}.{v.name}": v.unit for c in self.components
+                          for v in getattr(c, "diagnostics", ())})
+        rec_out, rec_diag = [], []
+        for item in record:
+            (rec_out if read_index(item[0]) else rec_diag).append(item)
+        # recorded columns: exchanged outputs first, then diagnostics grouped per component
+        rec_diag.sort(key=lambda it: [c.name for c in self.components].index(it[0].split(".")[0]))
+        record = rec_out + rec_diag
+        self._n_rec_out = len(rec_out)
+        self._diag_slices = []
+        col = len(rec_out)
+        for c in self.components:
+            names = tuple(n.split(".", 1)[1] for n, _ in rec_diag if n.split(".", 1)[0] == c.name)
+            if names:
+                self._diag_slices.append((c, names, col, col + len(names)))
+                col += len(names)
         self._reads = {k: tuple(v) for k, v in reads.items()}
         self.all_names: list[str] = [f"{c.name}.{v}" for c in self.components
                                      for v in self._reads[c.name]]
@@ -200,7 +235,8 @@ class Master:
         self.record_names = [n for n, _ in record]
         self.signals = [s if s.unit or not units.get(n) else
                         Signal(s.path, units[n], s.description, s.group) for n, s in record]
-        self._rec_idx = np.array([pos[n] for n in self.record_names], dtype=np.intp)
+        self._rec_idx = np.array([pos[n] for n in self.record_names[:self._n_rec_out]],
+                                 dtype=np.intp)
 
     # ------------------------------------------------------------------ run
     def run(self, duration: float, t0: float = 0.0) -> RunResult:
@@ -221,6 +257,8 @@ class Master:
         inputs = self._inputs
         comps = self.components
         chunk = self.chunk
+        n_out = self._n_rec_out
+        diag_slices = self._diag_slices
         show = self.progress if self.progress is not None else self.progress_stream.isatty()
         show_every = max(1, n // 100) if show else n + 1
         written = 0
@@ -242,8 +280,8 @@ class Master:
                         y[a:b] = c.get(names)
                 if y.dot(zeros) != 0.0:  # NaN or Inf anywhere (finite * 0 == 0)
                     self._raise_nonfinite(y, t)
-                rec[k] = y.take(rec_idx)
-                n_rec = k + 1
+                row = rec[k]
+                row[:n_out] = y.take(rec_idx)
                 for c, names, idx, gain, off, plain in inputs:
                     u = y.take(idx)
                     if not plain:
@@ -251,6 +289,9 @@ class Master:
                     c.set(names, u)
                 for c in comps:
                     c.do_step(t, h)
+                for c, names, a, b in diag_slices:
+                    row[a:b] = c.get_diagnostics(names)
+                n_rec = k + 1
                 if n_rec - written >= chunk:
                     self._write(opened, steps, times, rec, written, n_rec)
                     written = n_rec
@@ -266,7 +307,8 @@ class Master:
             status = f"{type(err).__name__}: {err}"
             raise
         finally:
-            # rows 0 .. n_rec-1 hold valid outputs (a non-finite row is never recorded)
+            # rows 0 .. n_rec-1 are complete: a step that failed (non-finite output, failing
+            # do_step) is not recorded
             self._finish(opened, steps, times, rec, written, n_rec, status)
             if show:
                 self.progress_stream.write("\r" + " " * 60 + "\r")

@@ -1,0 +1,174 @@
+"""The stepping LQG driver (``fmu_driver.model.Driver``) as a co-simulation component.
+
+Inputs (what the human can see and feel, taken from the vehicle FMU and the task):
+
+* pilot task (compensatory display, Figure 5 of the paper): ``f_t`` target, ``theta`` pitch
+  angle, ``q`` pitch rate (with motion); raw channels ``e = f_t - theta`` and ``q``;
+* driving task (preview, Figure 3; Cole, Pick & Odhams 2006): vehicle pose ``x``, ``y``, ``psi``
+  and ``r``, ``a_y``; raw channels ``e_j = y_path(x + d_j cos psi) - (y + d_j sin psi)``, the
+  lateral offset of the target path from the point ``d_j`` ahead along the heading
+  (``design.preview_distances``; for small ``psi`` this is the model's ``p_j - y - d_j psi``),
+  then ``r`` and ``a_y``.
+
+Output: the control after the neuromuscular filter (``u`` for the pilot, ``delta_sw`` [rad,
+steering wheel] for the driver). Its value at ``t_k`` is ``Driver.output``, computed in the
+previous ``do_step`` (the driver's delays are at least one step), so the master's loop has no
+algebraic loop.
+
+Diagnostics (read by the master after ``do_step(t_k)`` and stamped ``t_k``): the raw channels
+(``raw/<channel>``), the driver's internals (``percept/sensed|delayed|noisy/<channel>``,
+``estimate/<signal>``, ``control/command`` (LQR, before the arms), ``control/output``) and the two
+running cost terms of Eq. (1): ``cost/error`` = (target - output)^2 and
+``cost/effort`` = q_delta * command^2.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import FmuError
+from .protocol import Variable
+
+_PILOT_UNITS = {"f_t": "rad", "theta": "rad", "q": "rad/s"}
+_DRIVING_UNITS = {"x": "m", "y": "m", "psi": "rad", "r": "rad/s", "a_y": "m/s^2"}
+
+
+class DriverComponent:
+    """Wrap a :class:`fmu_driver.model.Driver` in the component protocol.
+
+    Parameters
+    ----------
+    name
+        Component name (e.g. ``"driver"``).
+    driver
+        The stepping driver (its ``design`` fixes the task, ``dt`` and the channels).
+    path
+        Driving task: the target path (an object with a vectorised ``y(x)``).
+    seed
+        Noise seed applied at :meth:`setup`.
+    """
+
+    def __init__(self, name: str, driver, path=None, seed: int | None = 0) -> None:
+        self.name = name
+        self.driver = driver
+        ds = driver.design
+        self.dt = float(ds.dt)
+        self.kind = ds.task.kind
+        self.seed = seed
+        raw = tuple(driver.raw_inputs)
+        if self.kind == "pilot":
+            names = ["f_t", "theta"] + (["q"] if "q" in raw else [])
+            units = _PILOT_UNITS
+            self.control_name = "u"
+        elif self.kind == "driving":
+            if path is None:
+                raise FmuError(f"{name}: a driving task needs a target path")
+            names = ["x", "y", "psi", "r", "a_y"]
+            units = _DRIVING_UNITS
+            self.control_name = "delta_sw"
+            self._d = np.asarray(ds.preview_distances, float)
+            self._n_prev = self._d.size
+        else:
+            raise FmuError(f"{name}: unknown task kind {self.kind!r}")
+        self.path = path
+        self.inputs = [Variable(n, units[n]) for n in names]
+        self._in_index = {n: i for i, n in enumerate(names)}
+        self.outputs = [Variable(self.control_name, "rad")]
+        self.parameters = [Variable(k) for k in ds.params.as_dict()]
+        self.raw_names = raw
+        diag = [f"raw/{c}" for c in raw] + list(driver.internal_names) + ["cost/error", "cost/effort"]
+        self.diagnostics = [Variable(n, self._unit(n)) for n in diag]
+        self._diag_index = {n: i for i, n in enumerate(diag)}
+        self._command_row = list(driver.internal_names).index("control/command")
+        self._q_delta = float(ds.params.q_delta)
+        self._raw = np.zeros(len(raw))
+        self._u = np.zeros(1)
+        self._in = np.zeros(len(names))
+        self._diag = np.zeros(len(diag))
+        self._sel: dict[tuple[str, ...], np.ndarray] = {}
+        self._dsel: dict[tuple[str, ...], np.ndarray] = {}
+        self._want_diag = True
+
+    def _unit(self, name: str) -> str:
+        ch = name.rsplit("/", 1)[-1]
+        if self.kind == "pilot":
+            return {"e": "rad", "q": "rad/s", "command": "rad", "output": "rad", "error": "rad^2",
+                    "effort": "rad^2"}.get(ch, "")
+        if ch.startswith("e_"):
+            return "m"
+        return {"r": "rad/s", "a_y": "m/s^2", "y": "m", "psi": "rad", "command": "rad",
+                "output": "rad", "error": "m^2", "effort": "rad^2"}.get(ch, "")
+
+    # ---------------------------------------------------------------- protocol
+    def setup(self, t0: float) -> None:
+        self.driver.reset(self.seed)
+        self._u[0] = self.driver.output
+        self._in[:] = 0.0
+
+    def set(self, names: Sequence[str], values: np.ndarray) -> None:
+        sel = self._sel.get(names)
+        if sel is None:
+            try:
+                sel = np.array([self._in_index[n] for n in names], dtype=np.intp)
+            except KeyError as err:
+                raise FmuError(f"{self.name}: no input {err.args[0]!r}; inputs are: "
+                               f"{', '.join(self._in_index)}") from None
+            self._sel[tuple(names)] = sel
+        self._in[sel] = values
+
+    def get(self, names: Sequence[str]) -> np.ndarray:
+        if len(names) == 1:
+            return self._u.copy()
+        if len(names) == 0:
+            return np.zeros(0)
+        raise FmuError(f"{self.name}: the only output is {self.control_name!r}, asked {list(names)}")
+
+    def _raw_channels(self) -> np.ndarray:
+        v = self._in
+        raw = self._raw
+        if self.kind == "pilot":
+            raw[0] = v[0] - v[1]
+            if raw.size > 1:
+                raw[1] = v[2]
+        else:
+            x, y, psi = v[0], v[1], v[2]
+            c, s = math.cos(psi), math.sin(psi)
+            d = self._d
+            raw[:self._n_prev] = np.asarray(self.path.y(x + d * c), float) - (y + d * s)
+            raw[self._n_prev] = v[3]
+            raw[self._n_prev + 1] = v[4]
+        return raw
+
+    def do_step(self, t: float, h: float) -> None:
+        if abs(h - self.dt) > 1e-12 * self.dt:
+            raise FmuError(f"{self.name}: stepped with h = {h} s, but the driver was designed "
+                           f"for dt = {self.dt} s")
+        raw = self._raw_channels()
+        self._u[0] = self.driver.step(raw)
+        if self._want_diag:
+            nr = raw.size
+            d = self._diag
+            d[:nr] = raw
+            internals = self.driver.internals()
+            d[nr:nr + internals.size] = internals
+            err = raw[0]  # pilot: e = f_t - theta; driving: e_0 = path - y at the vehicle
+            d[-2] = err * err
+            cmd = internals[self._command_row]
+            d[-1] = self._q_delta * cmd * cmd
+
+    def get_diagnostics(self, names: Sequence[str]) -> np.ndarray:
+        """Values of ``diagnostics`` ``names`` computed by the last ``do_step``."""
+        sel = self._dsel.get(names)
+        if sel is None:
+            try:
+                sel = np.array([self._diag_index[n] for n in names], dtype=np.intp)
+            except KeyError as err:
+                raise FmuError(f"{self.name}: no diagnostic {err.args[0]!r}") from None
+            self._dsel[tuple(names)] = sel
+        return self._diag.take(sel)
+
+    def terminate(self) -> None:
+        """Nothing to release."""
