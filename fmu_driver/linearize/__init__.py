@@ -33,7 +33,7 @@ __all__ = ["linearize", "LinearModel", "METHODS"]
 
 METHODS = ("auto", "me-jacobian", "me-directional", "cs-identification")
 DEFAULT_DT = 0.01
-DEFAULT_PULSE_STEPS = 200
+DEFAULT_PULSE_STEPS = 100
 
 
 def linearize(fmu_path: str | Path, inputs: Sequence[str] | str, outputs: Sequence[str],

@@ -12,7 +12,7 @@ import ctypes
 
 import numpy as np
 
-from ..errors import FmuError
+from ..errors import FmuError, ModelError
 from .fmu import FmuFile, Instance
 from .realise import EraResult, d2c_zoh, era
 
@@ -30,6 +30,7 @@ class Experimenter:
         if not fmu.has_cs:
             raise FmuError(f"{fmu.path.name}: has no Co-Simulation interface")
         self.fmu, self.at, self.dt = fmu, dict(at), float(dt)
+        self.inputs, self.outputs = list(inputs), list(outputs)
         self.u_ref, self.y_ref = fmu.check(inputs, "input"), fmu.check(outputs, "output")
         self.inst: Instance | None = None
         self.saved = None
@@ -68,36 +69,50 @@ class Experimenter:
         N, m = du.shape
         inst = self._start()
         f, v3, dt = inst.f, inst.v3, self.dt
-        # direct ctypes calls: this loop is the cost of the CS route
+        # raw ctypes entry points (fmpy's checked wrappers cost ~4 us per call; this loop is
+        # the cost of the CS route), status checked here: > 1 is discard/error/fatal
+        raw = f._functions
+        c = f.component
         nu, ny = len(self.u_ref), len(self.y_ref)
         uvr = (ctypes.c_uint32 * nu)(*self.u_ref)
         yvr = (ctypes.c_uint32 * ny)(*self.y_ref)
         ubuf, ybuf = (ctypes.c_double * nu)(), (ctypes.c_double * ny)()
-        setf = (lambda: f.fmi3SetFloat64(f.component, uvr, nu, ubuf, nu)) if v3 else \
-            (lambda: f.fmi2SetReal(f.component, uvr, nu, ubuf))
-        getf = (lambda: f.fmi3GetFloat64(f.component, yvr, ny, ybuf, ny)) if v3 else \
-            (lambda: f.fmi2GetReal(f.component, yvr, ny, ybuf))
         if v3:
-            b1, b2, b3 = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool())
+            set_, get_, do = raw["fmi3SetFloat64"], raw["fmi3GetFloat64"], raw["fmi3DoStep"]
+            flags = [ctypes.c_bool() for _ in range(3)]
             last = ctypes.c_double()
-            step = lambda t: f.fmi3DoStep(f.component, t, dt, True, ctypes.byref(b1), ctypes.byref(b2),
-                                          ctypes.byref(b3), ctypes.byref(last))
+            refs = [ctypes.byref(b) for b in flags] + [ctypes.byref(last)]
+            setf = lambda: set_(c, uvr, nu, ubuf, nu)
+            getf = lambda: get_(c, yvr, ny, ybuf, ny)
+            step = lambda t: do(c, t, dt, True, *refs)
         else:
-            step = lambda t: f.fmi2DoStep(f.component, t, dt, 1)
+            set_, get_, do = raw["fmi2SetReal"], raw["fmi2GetReal"], raw["fmi2DoStep"]
+            setf = lambda: set_(c, uvr, nu, ubuf)
+            getf = lambda: get_(c, yvr, ny, ybuf)
+            step = lambda t: do(c, t, dt, 1)
         y = np.empty((N, ny))
-        u = self.u0 + du
+        u = (self.u0 + du).tolist()
+        call, k = "set inputs", 0
         try:
             for k in range(N):
-                ubuf[:] = u[k].tolist()
-                setf()
-                getf()
+                ubuf[:] = u[k]
+                if setf() > 1:
+                    break
+                call = "get outputs"
+                if getf() > 1:
+                    break
                 y[k] = ybuf[:]
-                if k < N - 1:
-                    step(k * dt)
-        except Exception as err:
-            raise FmuError(f"{self.fmu.path.name}: experiment failed at t = {k * dt:g} s: {err}") from None
+                call = "doStep"
+                if k < N - 1 and step(k * dt) > 1:
+                    break
+                call = "set inputs"
+            else:
+                call = None
         finally:
             self._finish(inst)
+        if call is not None:
+            raise FmuError(f"{self.fmu.path.name}: {call} failed at t = {k * dt:g} s of a linearisation "
+                           f"experiment (inputs {dict(zip(self.inputs, u[k]))})")
         self.n_steps_run += N
         return y
 
@@ -141,6 +156,9 @@ def identify(exp: Experimenter, delta: np.ndarray, n_steps: int, order: int | No
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, EraResult]:
     """Continuous (A, B, C, D) from ERA of the pulse responses and the ZOH d2c."""
     Y = pulse_responses(exp, delta, n_steps)
+    if not np.any(Y[:, :, 0]):
+        raise ModelError(f"{exp.fmu.path.name} at {exp.at or 'its start values'}: not stabilisable from input "
+                         f"{exp.inputs[0]!r}: it moves none of the outputs")
     res = era(Y, order)
     A, B = d2c_zoh(res.Ad, res.Bd, exp.dt)
     return A, B, res.C, res.D, res

@@ -30,13 +30,16 @@ def _schroeder_phases(K: int) -> np.ndarray:
 
 def _simulate(model: LinearModel, du: np.ndarray, dt: float) -> np.ndarray:
     n = model.A.shape[0]
-    Ad, Bd = c2d_zoh(model.A, model.B, dt) if n else (np.zeros((0, 0)), np.zeros((0, du.shape[1])))
+    if n == 0:
+        return du @ model.D.T
+    Ad, Bd = c2d_zoh(model.A, model.B, dt)
+    bu = du @ Bd.T
+    X = np.empty((len(du), n))
     x = np.zeros(n)
-    y = np.empty((len(du), model.C.shape[0]))
     for k in range(len(du)):
-        y[k] = model.C @ x + model.D @ du[k]
-        x = Ad @ x + Bd @ du[k]
-    return y
+        X[k] = x
+        x = Ad @ x + bu[k]
+    return X @ model.C.T + du @ model.D.T
 
 
 def check(exp: Experimenter, model: LinearModel, delta: np.ndarray,
@@ -64,6 +67,8 @@ def check(exp: Experimenter, model: LinearModel, delta: np.ndarray,
     X = np.column_stack([np.ones(N), t / T, (t / T) ** 2, np.cos(np.outer(t, frequencies)),
                          np.sin(np.outer(t, frequencies))])
     K = len(frequencies)
+    Q, R = np.linalg.qr(X)  # one factorisation for every least-squares harmonic fit
+    fit_ls = lambda Y: np.linalg.solve(R, Q.T @ Y)
     m, p = len(exp.u_ref), len(exp.y_ref)
     fit, frf_err = 0.0, np.zeros(K)
     for j in range(m):
@@ -76,8 +81,8 @@ def check(exp: Experimenter, model: LinearModel, delta: np.ndarray,
         live = den > 0
         if live.any():
             fit = max(fit, float(np.max(num[live] / den[live])))
-        coef_f = np.linalg.lstsq(X, y_f, rcond=None)[0]
-        coef_m = np.linalg.lstsq(X, y_m, rcond=None)[0]
+        coef_f = fit_ls(y_f)
+        coef_m = fit_ls(y_m)
         H_f = (coef_f[3:3 + K] - 1j * coef_f[3 + K:]) / (delta[j] * np.exp(1j * phi))[:, None]
         H_m = (coef_m[3:3 + K] - 1j * coef_m[3 + K:]) / (delta[j] * np.exp(1j * phi))[:, None]
         peak = np.abs(H_f).max(axis=0)

@@ -48,7 +48,7 @@ def _choose_order(s: np.ndarray, floor: float = 1e-10) -> int:
     return int(np.argmax(gaps)) + 1
 
 
-def era(markov: np.ndarray, order: int | None = None) -> EraResult:
+def era(markov: np.ndarray, order: int | None = None, max_blocks: int = 50) -> EraResult:
     """Eigensystem realisation algorithm (Juang & Pappa 1985, Eqs. 11-17).
 
     Parameters
@@ -57,6 +57,8 @@ def era(markov: np.ndarray, order: int | None = None) -> EraResult:
         Pulse responses ``Y[k]`` of shape ``(N+1, p, m)``: ``Y[0] = D``, ``Y[k] = C Ad^(k-1) Bd``.
     order
         Model order; default from the largest gap of the Hankel singular values.
+    max_blocks
+        Block rows (= block columns) of the Hankel matrix at most.
 
     Notes
     -----
@@ -69,16 +71,16 @@ def era(markov: np.ndarray, order: int | None = None) -> EraResult:
         raise ModelError(f"ERA needs at least 5 pulse-response samples, got {n1}")
     wy = np.sqrt(np.mean(Y[1:] ** 2, axis=(0, 2)))
     wu = np.sqrt(np.mean(Y[1:] ** 2, axis=(0, 1)))
-    for name, w in (("output", wy), ("input", wu)):
-        if np.any(w == 0):
-            idx = int(np.flatnonzero(w == 0)[0])
-            raise ModelError(f"pulse response of {name} #{idx} is identically zero: that {name} is "
-                             "not connected to the others at this operating point")
+    if not np.any(Y[1:]):
+        raise ModelError("the pulse responses are identically zero: no input moves any output")
+    wy[wy == 0] = 1.0  # an output no input moves / an input that moves nothing: C row / B column 0
+    wu[wu == 0] = 1.0
     Ys = Y / wy[None, :, None] / wu[None, None, :]
-    r = (n1 - 1) // 2          # block rows; H0 uses Y[1..r+c-1], H1 uses Y[2..r+c]
-    c = n1 - 1 - r
-    H0 = np.block([[Ys[i + j + 1] for j in range(c)] for i in range(r)])
-    H1 = np.block([[Ys[i + j + 2] for j in range(c)] for i in range(r)])
+    r = min((n1 - 1) // 2, max_blocks)  # block rows = columns; H0 uses Y[1..2r-1], H1 Y[2..2r]
+    c = r
+    idx = np.arange(r)[:, None] + np.arange(c)[None, :]
+    H0 = Ys[idx + 1].transpose(0, 2, 1, 3).reshape(r * p, c * m)
+    H1 = Ys[idx + 2].transpose(0, 2, 1, 3).reshape(r * p, c * m)
     U, s, Vt = np.linalg.svd(H0, full_matrices=False)
     n = order or _choose_order(s)
     n = min(n, len(s))
