@@ -1,0 +1,136 @@
+"""The seed paper's validation data set, reconstructed: Zaal et al. (2009a) pitch tracking, 8 trials.
+
+The seed paper (Section 3.1) reconstructed "measured" pilot control signals from Zaal et al.'s
+published quasi-linear pilot-model parameters.  Those parameters and the per-trial power split
+are not public (``zaal2009a.json``, ``not_available``), so both are ASSUMED here, as follows.
+
+Forcing (sourced: ``zaal2009a.json``; Zaal et al. 2009, Table 1)
+    ``f(t) = sum_i A_i sin(n_i w0 t + phi_i)``, w0 = 2 pi / 81.92 rad/s, 90 s at 100 Hz.
+
+Power split (ASSUMED; the seed says only: trial 1 disturbance-only ... trial 8 target-only, the
+same combined power in all trials)
+    Target fraction ``p_t = (i - 1) / 7`` for trial i = 1..8 (equal steps).  "Full power" is the
+    target's full-power table (2.0 deg^2) and, for the disturbance, its table scaled so that its
+    open-loop effect on theta, ``|Ha| A_d``, has the same spectrum envelope ``c |Hf|^2`` as the
+    full-power target (factor 0.691; the disturbance table satisfies ``A_d |Ha| / |Hf|^2 = const``
+    within 0.1 %).  Trial i: target amplitudes x sqrt(p_t), disturbance amplitudes x sqrt(1 - p_t),
+    so the theta-equivalent combined power is the same in every trial.
+
+Pilot model (structure sourced: Zaal et al. 2009, via :mod:`.quasilinear`; values ASSUMED within
+the ranges of the Delft literature given in the table below).  Trends SOURCED from Zaal et al.
+(2009a) abstract: "with an increase in relative target power, the visual-perception gain is
+reduced and the visual time delay becomes higher.  The motion-perception gain reduces if both
+forcing functions have significant power."  Magnitudes of these trends are ASSUMED.
+
+=========  ============  =======================================================  ========
+parameter  trial 1 -> 8  rule                                                     status
+=========  ============  =======================================================  ========
+K_v        0.50 -> 0.35  linear in p_t (decreasing with target power)             trend sourced, values assumed
+T_L [s]    0.5           constant                                                 assumed
+tau_v [s]  0.22 -> 0.30  linear in p_t (increasing with target power)             trend sourced, values assumed
+K_m [s]    2.0/1.0/2.0   ``1 + (2 p_t - 1)^2``: lowest with both present          trend sourced, values assumed
+tau_m [s]  0.15          constant                                                 assumed
+omega_nm   11 rad/s      constant                                                 assumed
+zeta_nm    0.2           constant                                                 assumed
+T_I        0             no lag (Zaal's visual model has lead only)               sourced
+=========  ============  =======================================================  ========
+
+Units: the controlled element maps control u [rad] to theta [rad]; the gains above are
+dimensionless (K_v) and [s] (K_m acts on the canal-sensed rate).  The gains are chosen for a
+visual crossover near 2.5-3 rad/s with |Ha(3j)| = 1.33 (McRuer crossover model; Delft pitch
+experiments report crossovers of 2-3 rad/s) and a motion loop about a third of the visual one
+at 3 rad/s (|s H_scc| = 0.18 there); larger K_v (e.g. 1-2, quoted for other control-unit
+scalings) makes this loop unstable -- ``tests/test_identify_pitch.py`` checks the closed-loop
+poles of every trial.  The control sign follows the
+seed's negative ``Ha`` gain: ``u = -(Hpe e - Hpx theta)`` (``sigma = -1``).
+
+The reconstructed signals are the periodic steady state (exact, frequency domain; see
+:mod:`.quasilinear`) over the whole 90 s: Zaal et al. identified their model on the
+steady-state part, so their model carries no start-up transient.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .data import TrackingData
+from .quasilinear import QLParams, simulate
+
+ZAAL_JSON = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "zaal2009a.json"
+N_TRIALS = 8
+RUN_TIME, WINDOW, DT = 90.0, 81.92, 0.01
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One reconstructed trial: forcing scales, pilot parameters and the 90 s signals."""
+
+    number: int
+    target_fraction: float
+    target_scale: float        # relative to the json's target table A
+    disturbance_scale: float   # relative to the json's disturbance table A
+    pilot: QLParams
+    data: TrackingData         # 90 s, u/x/e of Zaal's model (one "run")
+
+
+def _load(json_path: str | Path | None) -> dict:
+    return json.loads(Path(json_path or ZAAL_JSON).read_text())
+
+
+def ha_response(spec: dict):
+    """``Ha(jw)`` of the json's controlled element."""
+    num, den = spec["controlled_element"]["num"], spec["controlled_element"]["den"]
+    return lambda w: np.polyval(num, 1j * np.asarray(w)) / np.polyval(den, 1j * np.asarray(w))
+
+
+def multisine(table: dict, scale: float, w0: float, t: np.ndarray) -> np.ndarray:
+    """``scale * sum A_i sin(n_i w0 t + phi_i)`` in rad (table amplitudes in deg)."""
+    A = np.radians(np.asarray(table["A"], float)) * scale
+    return sum(a * np.sin(n * w0 * t + p) for a, n, p in zip(A, table["n"], table["phi"]))
+
+
+def scales(spec: dict, trial: int) -> tuple[float, float, float]:
+    """``(p_t, target_scale, disturbance_scale)`` of ``trial`` (1..8) relative to the json tables."""
+    ff = spec["forcing_functions"]
+    w0 = ff["base_frequency_rad_s"]
+    p_t = (trial - 1) / (N_TRIALS - 1)
+    full_t = np.asarray(ff["target_full_power_amplitudes_deg"]) / np.asarray(ff["target"]["A"])
+    ha = ha_response(spec)
+    hf2 = lambda w: np.abs((1 + 0.1j * w) / (1 + 0.8j * w)) ** 2  # noqa: E731
+    nt, nd = np.asarray(ff["target"]["n"]), np.asarray(ff["disturbance"]["n"])
+    c_t = np.mean(np.asarray(ff["target_full_power_amplitudes_deg"]) / hf2(nt * w0))
+    c_d = np.mean(np.asarray(ff["disturbance"]["A"]) * np.abs(ha(nd * w0)) / hf2(nd * w0))
+    return p_t, float(np.mean(full_t)) * np.sqrt(p_t), (c_t / c_d) * np.sqrt(1 - p_t)
+
+
+def zaal_pilot(p_t: float) -> QLParams:
+    """The ASSUMED per-trial quasi-linear pilot of the module table."""
+    return QLParams(
+        K_v=0.5 - 0.15 * p_t, T_L=0.5, tau_v=0.22 + 0.08 * p_t, omega_nm=11.0, zeta_nm=0.2,
+        T_I=0.0, K_m=1.0 + 1.0 * (2 * p_t - 1) ** 2, tau_m=0.15,
+    )
+
+
+def build_trial(number: int, json_path: str | Path | None = None, dt: float = DT) -> Trial:
+    """Forcing and reconstructed pilot signals of trial ``number`` (1..8), 90 s at ``dt``."""
+    spec = _load(json_path)
+    ff = spec["forcing_functions"]
+    w0 = ff["base_frequency_rad_s"]
+    p_t, s_t, s_d = scales(spec, number)
+    n_run, n_per = int(round(RUN_TIME / dt)), int(round(WINDOW / dt))
+    t = np.arange(n_run) * dt
+    f_t = multisine(ff["target"], s_t, w0, t)
+    f_d = multisine(ff["disturbance"], s_d, w0, t)
+    pilot = zaal_pilot(p_t)
+    out = simulate(pilot, ha_response(spec), f_t[:n_per], f_d[:n_per], dt, sigma=-1.0, n_out=n_run)
+    data = TrackingData(f"zaal2009a trial {number} (reconstructed)", t, f_t, f_d, out["u"][:, None], out["x"][:, None], out["e"][:, None])
+    return Trial(number, p_t, s_t, s_d, pilot, data)
+
+
+def build_trials(json_path: str | Path | None = None, dt: float = DT) -> list[Trial]:
+    """All 8 trials, disturbance-only (1) to target-only (8)."""
+    return [build_trial(i, json_path, dt) for i in range(1, N_TRIALS + 1)]
