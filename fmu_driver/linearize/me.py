@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import FmuError
 from .fmu import FmuFile, Instance
 
 __all__ = ["Jacobians", "jacobians"]
@@ -54,6 +55,9 @@ def jacobians(fmu: FmuFile, inputs: list[str], outputs: list[str], at: dict[str,
         ``"auto"`` (directional derivatives if provided, else finite differences),
         ``"me-directional"`` or ``"me-jacobian"`` (finite differences).
     """
+    if method == "me-directional" and not fmu.provides_directional("ME"):
+        raise FmuError(f"{fmu.path.name}: method 'me-directional' needs providesDirectionalDerivative(s)=true, "
+                       "which this FMU does not declare; use 'me-jacobian'")
     u_ref = fmu.check(inputs, "input")
     y_ref = fmu.check(outputs, "output")
     inst = Instance(fmu, "ME", at)

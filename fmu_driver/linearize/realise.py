@@ -209,14 +209,14 @@ def check_stabilisable(A: np.ndarray, b: np.ndarray, input_name: str, state_name
     if n == 0:
         return
     scale = max(1.0, np.linalg.norm(A), np.linalg.norm(b))
-    lam, vecs = np.linalg.eig(A)
-    for k, lm in enumerate(lam):
+    for lm in np.linalg.eigvals(A):
         if lm.real < -1e-6 * scale:
             continue
         M = np.hstack([A - lm * np.eye(n), b.reshape(n, -1)])
-        smin = np.linalg.svd(M, compute_uv=False)[-1]
-        if smin <= rtol * scale:
-            carriers = [state_names[i] for i in np.argsort(-np.abs(vecs[:, k]))[:3] if abs(vecs[i, k]) > 1e-3]
+        Um, sv, _ = np.linalg.svd(M)
+        if sv[-1] <= rtol * scale:
+            w = np.abs(Um[:, -1])  # left null vector: w^H [A - lambda I, b] = 0, the mode b cannot reach
+            carriers = [state_names[i] for i in np.argsort(-w)[:3] if w[i] > 1e-3 * w.max()]
             raise ModelError(
                 f"{where}: not stabilisable from input {input_name!r}: the mode at s = "
                 f"{lm.real:.4g}{lm.imag:+.4g}j (states {', '.join(carriers)}) does not respond to it "
