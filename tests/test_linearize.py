@@ -242,3 +242,27 @@ def test_minimal_keeps_names_structurally_and_reduces_numerically():
     assert names == ["z1"]
     ref = control.ss(A2, B2, C2, 0)(1j * OMEGA).ravel()
     np.testing.assert_allclose(control.ss(Ar, Br, Cr, 0)(1j * OMEGA).ravel(), ref, rtol=1e-10)
+
+
+# ---------------------------------------------------------------- CLI
+def test_cli_prints_model_and_writes_file(tmp_path, built_fmus, capsys):
+    from fmu_driver.cli import main
+
+    out = tmp_path / "car.json"
+    rc = main(["linearize", str(built_fmus("single_track_linear")), "--input", "delta_sw", "--input", "F_w",
+               "--outputs", "y,psi,r", "--at", "U=25", "--method", "cs-identification", "--out", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 0
+    for word in ("method: cs-identification", "poles", "DC gains", "max_frf_error", "A =", "wrote"):
+        assert word in text
+    model = LinearModel.from_json(out)
+    ref = bicycle({**fmu_parameters(built_fmus("single_track_linear")), "U": 25.0})
+    assert_rel(model.frequency_response(OMEGA), response(ref)[:, :3], 1e-6)
+
+
+def test_cli_bad_name_is_one_line(built_fmus, capsys):
+    from fmu_driver.cli import main
+
+    rc = main(["linearize", str(built_fmus("single_track_linear")), "--input", "steer", "--outputs", "y"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1 and "\n" not in err and "no real input 'steer'" in err

@@ -1,0 +1,70 @@
+"""``fmu-driver linearize FMU --input NAME [--input NAME] --outputs A,B,... [--at name=value ...]``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _assignment(text: str) -> tuple[str, float]:
+    name, sep, value = text.partition("=")
+    try:
+        if not sep or not name.strip():
+            raise ValueError
+        return name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--at {text!r}: expected name=value with a number, e.g. U=25") from None
+
+
+def _names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("--outputs: expected a comma-separated list of output names")
+    return names
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``linearize`` subcommand."""
+    from ..linearize import METHODS
+
+    p = subparsers.add_parser(
+        "linearize", help="linear model of an FMU around an operating point (the driver's internal model)",
+        description="Linearise an FMU from its input(s) to the outputs the driver senses: Jacobians for "
+                    "Model Exchange, pulse experiments and an eigensystem realisation for Co-Simulation-only "
+                    "FMUs. Prints matrices, poles, DC gains, the method and the fit quality.")
+    p.add_argument("fmu", help="path of a .fmu, or the name of a bundled FMU (fmu-driver fmus list)")
+    p.add_argument("--input", action="append", required=True, metavar="NAME", dest="inputs",
+                   help="input; repeat for more (the first is the control input, others disturbances)")
+    p.add_argument("--outputs", required=True, type=_names, metavar="A,B,...", help="outputs, comma-separated")
+    p.add_argument("--at", action="append", type=_assignment, default=[], metavar="name=value",
+                   help="operating point: parameter, input or state start value (SI units); repeatable")
+    p.add_argument("--method", choices=METHODS, default="auto", help="linearisation route (default: auto)")
+    p.add_argument("--dt", type=float, default=None, help="communication step of CS experiments [s]")
+    p.add_argument("--no-validate", action="store_true", help="skip the multisine validation experiment")
+    p.add_argument("--out", type=Path, default=None, metavar="FILE.json", help="write the linear model file")
+    p.set_defaults(func=run)
+
+
+def _resolve(fmu: str) -> Path:
+    path = Path(fmu)
+    if path.exists():
+        return path
+    import vehicle_fmus
+
+    if fmu in vehicle_fmus.available():
+        return vehicle_fmus.build(fmu)
+    from ..errors import FmuError
+
+    raise FmuError(f"{fmu}: no such FMU file, nor a bundled FMU ({', '.join(vehicle_fmus.available())})")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Linearise, print the model and optionally write it."""
+    from ..linearize import linearize
+
+    model = linearize(_resolve(args.fmu), args.inputs, args.outputs, at=dict(args.at), method=args.method,
+                      dt=args.dt, validate=not args.no_validate)
+    print(model.describe())
+    if args.out is not None:
+        print(f"wrote {model.to_json(args.out)}")
+    return 0
