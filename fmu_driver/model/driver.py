@@ -25,9 +25,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse
 
 from .lqg import DriverDesign
-from .tasks import _block  # noqa: F401  (re-exported helper used by tests)
 
 
 @dataclass
@@ -172,14 +172,17 @@ class Driver:
     """
 
     BLOCK = 1024
+    SPARSE_ABOVE = 400
 
     def __init__(self, design: DriverDesign, noise: bool = True, seed: int | None = 0):
         self.design = design
         self.system = driver_system(design)
         self.noise = bool(noise)
         s = self.system
-        self._std = np.concatenate([design.meas_std, [design.proc_std]])
-        self._FG = np.hstack([s.F, s.G])
+        self._std = np.concatenate([design.meas_std, design.proc_std[:1]])
+        FG = np.hstack([s.F, s.G])
+        # the delay registers of a preview task make F large and very sparse
+        self._FG = scipy.sparse.csr_matrix(FG) if FG.shape[0] > self.SPARSE_ABOVE else FG
         self.reset(seed)
 
     @property

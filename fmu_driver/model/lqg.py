@@ -50,11 +50,12 @@ class DriverDesign:
     P: np.ndarray                 # a-priori error covariance of the estimator system
     A_X: np.ndarray               # estimator system (xi + extra-delay registers)
     B_X: np.ndarray
+    G_X: np.ndarray               # noise input matrix of the estimator system, noises (w, w_t, w_d)
     C_X: np.ndarray
     d: int                        # common delay in steps handled by the predictor
     taps: list[tuple[int, float]]  # per channel (whole steps, fraction)
     meas_std: np.ndarray          # sampled std of each channel's measurement noise
-    proc_std: float               # sampled std of the motor noise w
+    proc_std: np.ndarray          # sampled std of the plant noises (w, w_t, w_d)
     names: dict = field(default_factory=dict)
 
     @property
@@ -72,14 +73,20 @@ class DriverDesign:
         return f(self.dt) if f else None
 
 
-def _unstable_modes_ok(A: np.ndarray, M: np.ndarray, transpose: bool) -> bool:
-    """PBH test: every mode with |lambda| >= 1 is controllable by M (or observable if ``transpose``)."""
-    n = A.shape[0]
-    for lam in np.linalg.eigvals(A):
-        if abs(lam) >= 1.0 - 1e-9:
-            Mt = np.hstack([A - lam * np.eye(n), M]) if not transpose else np.vstack([A - lam * np.eye(n), M])
-            if np.linalg.matrix_rank(Mt) < n:
-                return False
+def _unstable_modes_ok(A: np.ndarray, M: np.ndarray, transpose: bool, tol: float = 1e-10) -> bool:
+    """PBH eigenvector test: every mode with ``|lambda| >= 1`` is reached by ``M``.
+
+    ``transpose=False``: controllability of the mode from the input matrix ``M``
+    (left eigenvector ``w``, ``w^H M != 0``); ``transpose=True``: observability from the
+    output matrix ``M`` (right eigenvector ``v``, ``M v != 0``).
+    """
+    lam, vec = scipy.linalg.eig(A.T if not transpose else A)
+    Mx = M.T if not transpose else M
+    scale = np.linalg.norm(Mx) or 1.0
+    for i in np.flatnonzero(np.abs(lam) >= 1.0 - 1e-9):
+        v = vec[:, i] / np.linalg.norm(vec[:, i])
+        if np.linalg.norm(Mx @ v) <= tol * scale:
+            return False
     return True
 
 
@@ -92,21 +99,57 @@ def _check_design_inputs(task, params: DriverParams, dt: float) -> None:
                              f"got {getattr(params, ch.noise)!r}")
 
 
+def _register_plan(task, taps, d):
+    """Terms ``(channel, key, gain, lag)`` and register lengths ``{key: cells}`` of the cheaper plan.
+
+    A key is a tuple of ``(signal, gain)`` pairs: the quantity a register delays. Plan A
+    delays each channel's whole measurement; plan B delays each distinct signal, first
+    replacing a delayed signal by an equal signal of the current state where the task has one.
+    """
+    plans = []
+    for by_signal in (False, True):
+        terms, lengths = [], {}
+        for c, (ch, (nc, f)) in enumerate(zip(task.channels, taps)):
+            meas = tuple(task.measurement(ch))
+            for lag, weight in ((nc - d, 1.0 - f), (nc - d + 1, f)):
+                if weight == 0.0:
+                    continue
+                if not by_signal or lag == 0:
+                    terms.append((c, meas, weight, lag))
+                    parts = [] if lag == 0 else [meas]
+                else:
+                    parts = []
+                    for sig, gain in meas:
+                        alias = task.delayed_alias(sig, lag)
+                        if alias is not None:
+                            terms.append((c, ((alias, 1.0),), weight * gain, 0))
+                        else:
+                            terms.append((c, ((sig, 1.0),), weight * gain, lag))
+                            parts.append(((sig, 1.0),))
+                for key in parts:
+                    lengths[key] = max(lengths.get(key, 0), lag)
+        plans.append((sum(lengths.values()), terms, lengths))
+    _, terms, lengths = min(plans, key=lambda p: p[0])
+    return terms, lengths
+
+
 def estimator_system(plant: Assembled, task, params: DriverParams, dt: float, predictor: bool = True):
-    """The system the Kalman filter runs on: ``xi(k) = x(k - d)`` plus per-channel registers.
+    """The system the Kalman filter runs on: ``xi(k) = x(k - d)`` plus shift registers.
 
     Returns ``(A_X, B_X, G_X, C_X, d, taps)``. Channel ``c`` measures
     ``(1 - f_c) s_c(k - n_c) + f_c s_c(k - n_c - 1)``; relative to ``xi`` its lags are
-    ``n_c - d`` and ``n_c - d + 1``. Lag 0 is ``C_c xi``; lag ``l >= 1`` is register cell ``l``.
+    ``n_c - d`` and ``n_c - d + 1``. At lag 0 a measurement is read from ``xi``; at lag
+    ``l >= 1`` from cell ``l`` of a shift register -- of the channel's measurement (one
+    visual error ``f_t - x``), or of each distinct signal (a hundred preview errors
+    ``p_j - y - d_j psi`` need registers of ``y`` and ``psi`` only, since a path point seen
+    ``l`` steps ago is the point ``l`` cells closer now, ``task.delayed_alias``), whichever
+    needs fewer cells.
     """
     taps = [delay_taps(getattr(params, ch.delay), dt, ch.delay) for ch in task.channels]
     d = min(n for n, _ in taps) if predictor else 0
     n = plant.n
-    Cs, Ds = plant.rows([task.measurement(ch) for ch in task.channels])
-    if np.any(np.abs(Ds) > 0):
-        raise ModelError("sensed signals must not depend directly on the plant inputs")
-    lengths = [nc - d + (1 if f > 0 else 0) for nc, f in taps]
-    nx = n + sum(lengths)
+    terms, lengths = _register_plan(task, taps, d)
+    nx = n + sum(lengths.values())
     A_X = np.zeros((nx, nx))
     A_X[:n, :n] = plant.A
     B_X = np.zeros((nx, 1))
@@ -114,19 +157,23 @@ def estimator_system(plant: Assembled, task, params: DriverParams, dt: float, pr
     G_X = np.zeros((nx, 3))
     G_X[:n] = plant.B[:, 1:]
     C_X = np.zeros((len(taps), nx))
-    start = n
-    for c, ((nc, f), L) in enumerate(zip(taps, lengths)):
-        if L:
-            A_X[start, :n] = Cs[c]                      # cell 1 <- s_c(xi(k))
-            A_X[start + 1:start + L, start:start + L - 1] += np.eye(L - 1)
-        for lag, weight in ((nc - d, 1.0 - f), (nc - d + 1, f)):
-            if weight == 0.0:
-                continue
-            if lag == 0:
-                C_X[c, :n] += weight * Cs[c]
-            else:
-                C_X[c, start + lag - 1] += weight
-        start += L
+
+    def state_row(combo):
+        Cs, Ds = plant.combo(combo)
+        if np.any(np.abs(Ds) > 0):
+            raise ModelError(f"sensed signals {[s for s, _ in combo]} must not depend directly on the plant inputs")
+        return Cs
+
+    start, first = n, {}
+    for key, L in lengths.items():
+        A_X[start, :n] = state_row(key)                 # cell 1 <- value at xi(k)
+        A_X[start + 1:start + L, start:start + L - 1] += np.eye(L - 1)
+        first[key], start = start, start + L
+    for c, key, gain, lag in terms:
+        if lag == 0:
+            C_X[c, :n] += gain * state_row(key)
+        else:
+            C_X[c, first[key] + lag - 1] += gain
     return A_X, B_X, G_X, C_X, d, taps
 
 
@@ -158,4 +205,4 @@ def design(task, params: DriverParams, dt: float, predictor: bool = True) -> Dri
     Rn = np.diag(meas ** 2)
     P = scipy.linalg.solve_discrete_are(A_X.T, C_X.T, Qn, Rn)
     L = np.linalg.solve(C_X @ P @ C_X.T + Rn, C_X @ P).T
-    return DriverDesign(task, params, dt, plant, K, L, P, A_X, B_X, C_X, d, taps, meas, float(proc[0]))
+    return DriverDesign(task, params, dt, plant, K, L, P, A_X, B_X, G_X, C_X, d, taps, meas, proc)

@@ -87,6 +87,10 @@ class _Task:
     def configure(self, dt: float) -> None:
         """Fix the step-dependent channels (only the preview task has any)."""
 
+    def delayed_alias(self, signal: str, lag: int) -> str | None:
+        """A signal of the current state equal to ``signal`` ``lag`` steps ago, if the plant has one."""
+        return None
+
     def sensor_blocks(self, dt: float) -> list[Block]:
         return [_block(f"sense_{c.name}", c.sensor, dt, [c.signal], [f"{c.name}_sensed"])
                 for c in self.channels if c.sensor is not None]
@@ -97,11 +101,16 @@ class _Task:
 
     def plant_blocks(self, params: DriverParams, dt: float) -> list[Block]:
         """Blocks of the internal plant, externals ``("delta_hat", "w", "w_t", "w_d")``."""
-        if dt not in self._cache:
-            self._cache[dt] = self._fixed_blocks(dt)
+        key = (dt, self._behind(params, dt))
+        if key not in self._cache:
+            self._cache[key] = self._fixed_blocks(*key)
         nm = _block("nm", sensory.neuromuscular(params.omega_nm, params.zeta_nm), dt,
                     [[("delta_hat", 1.0), ("w", 1.0)]], [self.control_signal])
-        return [nm] + self._cache[dt]
+        return [nm] + self._cache[key]
+
+    def _behind(self, params: DriverParams, dt: float) -> int:
+        """Cells of the internal path register behind the vehicle (preview task only)."""
+        return 0
 
     def truth_blocks(self, dt: float) -> list[Block]:
         """Blocks of the true controlled element, externals ``(control, *forcing_signals)``."""
@@ -164,7 +173,7 @@ class PilotTask(_Task):
         outs = ["x", "xdot"] if relative_degree(self.Hc) >= 1 else ["x"]
         return _block("vehicle", self._vehicle(), dt, [[("u", 1.0), ("f_d", 1.0)]], outs)
 
-    def _fixed_blocks(self, dt):
+    def _fixed_blocks(self, dt, behind=0):
         return [_block("ft", self.ft_shaping, dt, [[("w_t", 1.0)]], ["f_t"]),
                 _block("fd", self.fd_shaping, dt, [[("w_d", 1.0)]], ["f_d"]),
                 self._vehicle_block(dt), *self.sensor_blocks(dt)]
@@ -207,18 +216,19 @@ class SingleTrack:
     ``m (dv/dt + U r) = Fyf + Fyr + F_w``, ``Iz dr/dt = a Fyf - b Fyr + l_w F_w``,
     ``Fyf = C_alpha_f (delta - (v + a r)/U)``, ``Fyr = -C_alpha_r (v - b r)/U``,
     ``dpsi/dt = r``, ``dy/dt = U psi + v``, ``a_y = dv/dt + U r``.
-    Defaults: the bundled ``single_track_linear`` FMU's mid-size car (see vehicle_fmus/README.md).
+    Defaults: the bundled ``single_track_linear`` FMU's mid-size car (Rajamani 2012; see
+    ``vehicle_fmus/single_track_linear/model.json``).
     """
 
-    m: float = 1500.0
-    Iz: float = 2500.0
-    a: float = 1.2
-    b: float = 1.5
-    C_alpha_f: float = 80000.0
-    C_alpha_r: float = 80000.0
-    U: float = 22.22
+    m: float = 1573.0
+    Iz: float = 2873.0
+    a: float = 1.1
+    b: float = 1.58
+    C_alpha_f: float = 160000.0
+    C_alpha_r: float = 160000.0
+    U: float = 20.0
     steering_ratio: float = 16.0
-    l_w: float = 0.0
+    l_w: float = 0.5
 
     def __post_init__(self):
         for name in ("m", "Iz", "a", "b", "C_alpha_f", "C_alpha_r", "U", "steering_ratio"):
@@ -301,17 +311,26 @@ class DrivingTask(_Task):
         return _block("vehicle", self._vehicle_sys(), dt, [[("delta_sw", 1.0)], [("F_w", 1.0)]],
                       ["y", "psi", "r", "a_y"])
 
-    def _path_block(self, dt):
+    def _path_block(self, dt, behind=0):
         n = self.preview_points(dt)
-        A, B, C, D = shift_register(n)
-        return Block("path", A, B, C, D, [[("p_far", 1.0)]], [f"p_{j}" for j in range(n)])
+        A, B, C, D = shift_register(n + behind)
+        return Block("path", A, B, C, D, [[("p_far", 1.0)]], [f"p_{j}" for j in range(-behind, n)])
 
-    def _fixed_blocks(self, dt):
+    def _behind(self, params, dt):
+        # enough cells for the longest visual lag, whatever the predictor's common delay
+        return int(np.floor(params.tau_vi / dt + 1e-9)) + 1
+
+    def delayed_alias(self, signal, lag):
+        if signal.startswith("p_") and signal[2:].lstrip("-").isdigit():
+            return f"p_{int(signal[2:]) - lag}"
+        return None
+
+    def _fixed_blocks(self, dt, behind=0):
         self.configure(dt)
         return [_block("fd", self.fd_shaping, dt, [[("w_d", 1.0)]], ["F_w"]),
                 self._vehicle_block(dt),
                 _block("ft", self.ft_shaping, dt, [[("w_t", 1.0)]], ["p_far"]),
-                self._path_block(dt), *self.sensor_blocks(dt)]
+                self._path_block(dt, behind), *self.sensor_blocks(dt)]
 
     def _truth_blocks(self, dt):
         self.configure(dt)

@@ -1,0 +1,135 @@
+"""The LQG design: gains against python-control, KBL predictor equivalence, bad input."""
+
+import control
+import numpy as np
+import pytest
+
+from fmu_driver.errors import ModelError
+from fmu_driver.model import DriverParams, DrivingTask, PilotTask, design, frequency_response
+from fmu_driver.model.lqg import EXTERNALS
+from fmu_driver.model.plant import assemble
+
+from model_cases import DRIVER, PILOT, driving_task, pilot_task
+
+
+@pytest.fixture(scope="module")
+def pilot():
+    return design(pilot_task(), PILOT, 0.01)
+
+
+def test_lqr_gain_equals_control_dlqr(pilot):
+    Cz, _ = pilot.plant.combo(pilot.task.cost)
+    K, _, _ = control.dlqr(pilot.plant.A, pilot.plant.B[:, :1], np.outer(Cz, Cz), [[PILOT.q_delta]])
+    np.testing.assert_allclose(pilot.K, K, rtol=1e-8, atol=1e-10 * np.abs(K).max())
+
+
+def test_kalman_gain_equals_control_dlqe(pilot):
+    d = pilot
+    L, P, _ = control.dlqe(d.A_X, d.G_X, d.C_X, np.diag(d.proc_std**2), np.diag(d.meas_std**2))
+    np.testing.assert_allclose(d.P, P, rtol=1e-8, atol=1e-10 * np.abs(P).max())
+    # python-control returns the predictor gain A L_f of our filtered gain L_f
+    np.testing.assert_allclose(d.A_X @ d.L, L, rtol=1e-8, atol=1e-10 * np.abs(L).max())
+
+
+def test_noise_intensities_are_converted_by_the_step():
+    d1 = design(pilot_task(), PILOT, 0.01)
+    d2 = design(pilot_task(), PILOT, 0.005)
+    assert d1.meas_std[0] == pytest.approx(PILOT.V_e / np.sqrt(0.01))
+    assert d2.meas_std[0] == pytest.approx(PILOT.V_e / np.sqrt(0.005))
+    assert d1.proc_std[0] == pytest.approx(PILOT.W / np.sqrt(0.01))
+
+
+@pytest.mark.parametrize("make, params, dt", [(pilot_task, PILOT, 0.01), (driving_task, DRIVER, 0.02)])
+def test_kbl_predictor_equals_kalman_on_full_delay_augmented_system(make, params, dt):
+    task = make()
+    fast, naive = design(task, params, dt), design(task, params, dt, predictor=False)
+    assert fast.A_X.shape[0] < naive.A_X.shape[0]
+    w = np.array([0.3, 1.0, 3.0, 8.0])
+    H1, H2 = frequency_response(fast, w), frequency_response(naive, w)
+    np.testing.assert_allclose(H1, H2, rtol=1e-7, atol=1e-9 * np.abs(H2).max())
+
+
+def test_plant_assembly_equals_control_interconnect():
+    """The block assembler against python-control's own interconnection of the same blocks."""
+    task = pilot_task()
+    dt = 0.01
+    blocks = task.plant_blocks(PILOT, dt)
+    plant = assemble(blocks, EXTERNALS)
+    systems = []
+    for b in blocks:
+        systems.append(control.ss(b.A, b.B, b.C, b.D, dt, name=b.name,
+                                  inputs=[f"{b.name}_in{i}" for i in range(len(b.inputs))], outputs=list(b.outputs)))
+    owner = {sig: b.name for b in blocks for sig in b.outputs}
+    conns = []
+    for b in blocks:
+        for i, combo in enumerate(b.inputs):
+            srcs = [("-" if g < 0 else "") + f"{owner[s]}.{s}" for s, g in combo if s not in EXTERNALS]
+            assert all(abs(g) == 1.0 for _, g in combo)
+            if srcs:
+                conns.append([f"{b.name}.{b.name}_in{i}"] + srcs)
+    inplist = [[f"{b.name}.{b.name}_in{i}" for b in blocks for i, combo in enumerate(b.inputs)
+                if any(s == ext for s, _ in combo)] for ext in EXTERNALS]
+    ref = control.interconnect(systems, connections=conns, inplist=inplist,
+                               outlist=["vehicle.x", "ft.f_t"], inputs=list(EXTERNALS), outputs=["x", "f_t"])
+    C, D = plant.rows([[("x", 1.0)], [("f_t", 1.0)]])
+    ours = control.ss(plant.A, plant.B, C, D, dt)
+    for w in (0.2, 1.0, 5.0):
+        z = np.exp(1j * w * dt)
+        np.testing.assert_allclose(ours(z), ref(z), rtol=1e-9, atol=1e-12)
+
+
+def test_delays_split_into_whole_steps_and_a_fraction():
+    d = design(pilot_task(), PILOT, 0.01)
+    assert d.taps == [(23, 0.0), (15, pytest.approx(0.5))]
+    assert d.d == 15                      # the predictor covers the shorter, vestibular delay
+
+
+@pytest.mark.parametrize("change, name", [
+    (dict(q_delta=0.0), "q_delta"), (dict(q_delta=-1.0), "q_delta"), (dict(V_e=-1e-3), "V_e"),
+    (dict(W=-1.0), "W"), (dict(tau_vi=-0.1), "tau_vi"), (dict(zeta_nm=0.0), "zeta_nm"),
+    (dict(omega_nm=-2.0), "omega_nm"), (dict(tau_ve=float("nan")), "tau_ve")])
+def test_bad_parameters_raise_model_error_naming_them(change, name):
+    with pytest.raises(ModelError, match=name):
+        PILOT.replace(**change)
+
+
+def test_delay_shorter_than_one_step_is_rejected():
+    with pytest.raises(ModelError, match=r"tau_ve = 0.005 s is shorter than one model step"):
+        design(pilot_task(), PILOT.replace(tau_ve=0.005), 0.01)
+
+
+def test_zero_noise_on_a_used_channel_is_rejected_but_allowed_on_an_unused_one():
+    with pytest.raises(ModelError, match="V_omega must be > 0"):
+        design(pilot_task(), PILOT.replace(V_omega=0.0), 0.01)
+    design(pilot_task(motion=False), PILOT.replace(V_omega=0.0), 0.01)
+
+
+def _vehicle_with_extra_mode(driven: bool) -> control.StateSpace:
+    base = driving_task().vehicle.state_space()
+    A = np.zeros((5, 5))
+    A[:4, :4] = base.A
+    A[4, 4] = 0.5                                  # an unstable mode (pole at +0.5 rad/s)
+    B = np.vstack([base.B, [[1.0, 0.0]] if driven else [[0.0, 0.0]]])
+    C = np.hstack([base.C, np.zeros((4, 1))])      # never seen by any sense
+    return control.ss(A, B, C, base.D)
+
+
+def test_unstabilisable_and_undetectable_plants_are_rejected_before_riccati(monkeypatch):
+    import scipy.linalg
+
+    def no_riccati(*a, **k):
+        raise AssertionError("Riccati solved")
+
+    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", no_riccati)
+    with pytest.raises(ModelError, match="not stabilisable"):
+        design(DrivingTask(_vehicle_with_extra_mode(False), speed=22.22, preview_time=0.2), DRIVER, 0.02)
+    with pytest.raises(ModelError, match="not detectable"):
+        design(DrivingTask(_vehicle_with_extra_mode(True), speed=22.22, preview_time=0.2), DRIVER, 0.02)
+
+
+def test_improper_forcing_is_made_strictly_proper_and_motion_needs_a_rate():
+    task = pilot_task()
+    for tf in (task.ft_shaping, task.fd_shaping):
+        assert len(tf.den[0][0]) > len(np.trim_zeros(tf.num[0][0], "f"))
+    with pytest.raises(ModelError, match="strictly proper controlled element"):
+        PilotTask(([2.0], [1.0]), ([1.0], [1.0, 1.0]), ([1.0], [1.0, 1.0]), 1.0, 1.0, motion=True)
