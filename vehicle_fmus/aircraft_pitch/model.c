@@ -6,6 +6,8 @@
  * States x = [theta, w, w_dot], input u_lti = u + f_d. */
 #include "model.h"
 
+void model_prepare(VfInstance *c) { (void)c; }
+
 VfStatus model_check(VfInstance *c)
 {
     (void)c; /* every finite value is admissible (checked on set) */

@@ -116,6 +116,7 @@ static void update(VfInstance *c)
     double x[NX > 0 ? NX : 1], dx[NX > 0 ? NX : 1];
     if (!c->outputs_stale) return;
     refresh_parameters(c);
+    model_prepare(c);
     for (int i = 0; i < NX; i++) x[i] = c->s.v[MODEL_STATE_VR[i]];
     if (NX > 0) rhs(c, x, dx);
     for (int i = 0; i < NX; i++) c->s.v[MODEL_DER_VR[i]] = dx[i];
@@ -263,6 +264,7 @@ VfStatus vf_do_step(VfInstance *c, double t, double h)
     if (!(h > 0.0) || !isfinite(h) || !isfinite(t))
         return vf_fail(c, "doStep(t = %g, h = %g): expected finite t and h > 0", t, h);
     refresh_parameters(c);
+    model_prepare(c);
     for (int i = 0; i < NX; i++) x[i] = c->s.v[MODEL_STATE_VR[i]];
     if (NX > 0) integrate(c, x, h);
     snprintf(when, sizeof when, "at t = %g s", t + h);

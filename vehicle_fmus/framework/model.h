@@ -38,6 +38,7 @@ typedef struct VfInstance {
     VfSnapshot s;
     int outputs_stale;    /* derived outputs need recomputing */
     int params_changed;   /* parameter-dependent caches need recomputing */
+    double pre[16];       /* model scratch: constants over a step, filled by model_prepare */
 #if IS_LTI
     double A[NX * NX], B[NX * NU];       /* continuous model, row-major */
     double zoh_h;                        /* step size of the cached ZOH matrices */
@@ -77,6 +78,9 @@ void model_lti_input(const VfInstance *c, double *u);
 #else
 void model_derivatives(const VfInstance *c, const double *x, double *dx);
 #endif
+/* Fill c->pre with what stays constant while inputs and parameters are held (called
+ * before every derivative evaluation batch: a doStep, or an output/derivative update). */
+void model_prepare(VfInstance *c);
 /* Compute the non-state outputs from v (states, inputs and der() variables are current). */
 void model_outputs(VfInstance *c);
 

@@ -1,6 +1,8 @@
 /* passthrough: y = u, no states -- the baseline of benchmarks/bench_fmus.py. */
 #include "model.h"
 
+void model_prepare(VfInstance *c) { (void)c; }
+
 VfStatus model_check(VfInstance *c)
 {
     (void)c;

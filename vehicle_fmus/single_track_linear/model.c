@@ -10,6 +10,8 @@
  * so the co-simulation step is the exact ZOH discretisation. */
 #include "model.h"
 
+void model_prepare(VfInstance *c) { (void)c; }
+
 VfStatus model_check(VfInstance *c)
 {
     static const int positive[] = {VR_m, VR_Iz, VR_a, VR_b, VR_C_alpha_f, VR_C_alpha_r, VR_U, VR_steering_ratio};

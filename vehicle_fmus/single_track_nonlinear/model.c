@@ -22,25 +22,42 @@
 static double magic_formula(double alpha, double B, double C, double D, double E)
 {
     const double ba = B * alpha;
-    return D * sin(C * atan(ba - E * (ba - atan(ba))));
+    /* E = 0 (the default) skips the curvature term's atan: same value, fewer flops */
+    return D * sin(C * atan(E == 0.0 ? ba : ba - E * (ba - atan(ba))));
+}
+
+/* c->pre: what is constant while inputs and parameters are held over a doStep */
+enum { P_DELTA, P_COS_D, P_SIN_D, P_D_F, P_D_R, P_F_MAX, P_K_X };
+
+void model_prepare(VfInstance *c)
+{
+    const double m = V(c, m), a = V(c, a), b = V(c, b), mu = V(c, mu);
+    c->pre[P_DELTA] = V(c, delta_sw) / V(c, steering_ratio);
+    c->pre[P_COS_D] = cos(c->pre[P_DELTA]);
+    c->pre[P_SIN_D] = sin(c->pre[P_DELTA]);
+    c->pre[P_D_F] = mu * m * GRAVITY * b / (a + b); /* D = mu Fz, static axle loads */
+    c->pre[P_D_R] = mu * m * GRAVITY * a / (a + b);
+    c->pre[P_F_MAX] = mu * m * GRAVITY;
+    c->pre[P_K_X] = m / (V(c, tau_v) * c->pre[P_F_MAX]);
 }
 
 typedef struct {
-    double alpha_f, alpha_r, F_yf, F_yr, F_x, delta;
+    double alpha_f, alpha_r, F_yf, F_yr, F_x;
 } Forces;
+
+/* atan2(y, x), with the cheaper atan(y / x) where they agree (x > 0, the usual case) */
+static double slip_atan2(double y, double x) { return x > 0.0 ? atan(y / x) : atan2(y, x); }
 
 static Forces forces(const VfInstance *c, const double *x)
 {
-    const double m = V(c, m), a = V(c, a), b = V(c, b), mu = V(c, mu);
+    const double *pre = c->pre;
     const double vx = V(c, U) + x[5], v = x[3], r = x[4];
     Forces f;
-    f.delta = V(c, delta_sw) / V(c, steering_ratio);
-    f.alpha_f = f.delta - atan2(v + a * r, vx);
-    f.alpha_r = -atan2(v - b * r, vx);
-    f.F_yf = magic_formula(f.alpha_f, V(c, B_f), V(c, C_f), mu * m * GRAVITY * b / (a + b), V(c, E_f));
-    f.F_yr = magic_formula(f.alpha_r, V(c, B_r), V(c, C_r), mu * m * GRAVITY * a / (a + b), V(c, E_r));
-    const double F_max = mu * m * GRAVITY;
-    f.F_x = F_max * tanh(m * (V(c, U) - vx) / (V(c, tau_v) * F_max));
+    f.alpha_f = pre[P_DELTA] - slip_atan2(v + V(c, a) * r, vx);
+    f.alpha_r = -slip_atan2(v - V(c, b) * r, vx);
+    f.F_yf = magic_formula(f.alpha_f, V(c, B_f), V(c, C_f), pre[P_D_F], V(c, E_f));
+    f.F_yr = magic_formula(f.alpha_r, V(c, B_r), V(c, C_r), pre[P_D_R], V(c, E_r));
+    f.F_x = pre[P_F_MAX] * tanh(pre[P_K_X] * (V(c, U) - vx));
     return f;
 }
 
@@ -60,7 +77,7 @@ void model_derivatives(const VfInstance *c, const double *x, double *dx)
     const double m = V(c, m), Iz = V(c, Iz), a = V(c, a), b = V(c, b), F_w = V(c, F_w);
     const double psi = x[2], v = x[3], r = x[4], vx = V(c, U) + x[5];
     const Forces f = forces(c, x);
-    const double cd = cos(f.delta), sd = sin(f.delta);
+    const double cd = c->pre[P_COS_D], sd = c->pre[P_SIN_D];
     dx[0] = vx * cos(psi) - v * sin(psi);
     dx[1] = vx * sin(psi) + v * cos(psi);
     dx[2] = r;

@@ -1,0 +1,78 @@
+"""Steps per second of each bundled FMU in an fmpy setReal/doStep/getReal loop (h = 0.01 s),
+against the same loop over the trivial ``passthrough`` FMU measured in the same run.
+
+Usage: python benchmarks/bench_fmus.py [--steps N] [--repeat R] [--fmi-version 2|3]
+Prints a markdown table; the target is cost ratio <= 2 for every vehicle.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+import vehicle_fmus
+from vehicle_fmus.harness import CoSimSession
+
+IO = {  # (inputs, outputs) the loop sets and reads each step
+    "passthrough": (["u"], ["y"]),
+    "aircraft_pitch": (["u", "f_d"], ["theta", "q"]),
+    "single_track_linear": (["delta_sw", "F_w"], ["x", "y", "psi", "v", "r", "a_y"]),
+    "single_track_nonlinear": (["delta_sw", "F_w"], ["x", "y", "psi", "v", "r", "a_y"]),
+}
+
+
+def steps_per_second(name: str, fmi_version: str, steps: int, h: float = 0.01, width: str | None = None) -> float:
+    """Rate of ``steps`` iterations of setReal, doStep, getReal.
+
+    ``width`` (passthrough only): set/get as many values as model ``width`` does (by
+    repeating u and y), so that the baseline has the same fmpy/ctypes marshalling cost.
+    """
+    inputs, outputs = IO[name]
+    if width:
+        inputs, outputs = [inputs[0]] * len(IO[width][0]), [outputs[0]] * len(IO[width][1])
+    with CoSimSession(vehicle_fmus.build(name, fmi_version)) as s:
+        sl = s.slave
+        set_, get = (sl.setFloat64, sl.getFloat64) if s.fmi3 else (sl.setReal, sl.getReal)
+        vin = [s.vr[n] for n in inputs]
+        vout = [s.vr[n] for n in outputs]
+        u = 0.01 * np.sin(np.arange(steps) * h)
+        t = 0.0
+        start = time.perf_counter()
+        for k in range(steps):
+            set_(vin, [u[k]] * len(vin))
+            sl.doStep(t, h)
+            get(vout)
+            t += h
+        return steps / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--repeat", type=int, default=5, help="interleaved repeats; the best rate counts")
+    parser.add_argument("--fmi-version", default="2.0")
+    args = parser.parse_args()
+    models = vehicle_fmus.available()
+    runs = [("passthrough", None)] + [("passthrough", m) for m in models] + [(m, None) for m in models]
+    best = {r: 0.0 for r in runs}
+    for _ in range(args.repeat):  # interleave so machine-load drift hits all FMUs alike
+        for name, width in runs:
+            best[name, width] = max(best[name, width], steps_per_second(name, args.fmi_version, args.steps, width=width))
+    base = best["passthrough", None]
+    print(f"FMI {args.fmi_version}, h = 0.01 s, {args.steps} steps x best of {args.repeat}, "
+          f"{platform.processor() or platform.machine()}, Python {platform.python_version()}\n")
+    print("| FMU | in/out per step | steps/s | cost vs passthrough 1/1 | cost vs passthrough, same in/out |")
+    print("|---|:---:|---:|---:|---:|")
+    print(f"| passthrough | 1/1 | {base:,.0f} | 1.00x | 1.00x |")
+    for m in models:
+        io = f"{len(IO[m][0])}/{len(IO[m][1])}"
+        r1, r2 = base / best[m, None], best["passthrough", m] / best[m, None]
+        print(f"| {m} | {io} | {best[m, None]:,.0f} | {r1:.2f}x | {r2:.2f}x |")
+    print("\nTarget: each vehicle at most 2x the pass-through loop.")
+
+
+if __name__ == "__main__":
+    main()
