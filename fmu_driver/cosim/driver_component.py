@@ -49,13 +49,21 @@ class DriverComponent:
         Driving task: the target path (an object with a vectorised ``y(x)``).
     seed
         Noise seed applied at :meth:`setup`.
+    substeps
+        Communication steps per driver step (``h = dt / substeps``): the driver samples its
+        inputs at every ``substeps``-th communication point and holds its output in between.
     """
 
-    def __init__(self, name: str, driver, path=None, seed: int | None = 0) -> None:
+    def __init__(self, name: str, driver, path=None, seed: int | None = 0,
+                 substeps: int = 1) -> None:
         self.name = name
         self.driver = driver
         ds = driver.design
+        self.substeps = int(substeps)
+        if self.substeps < 1:
+            raise FmuError(f"{name}: substeps must be >= 1, got {substeps}")
         self.dt = float(ds.dt)
+        self.h = self.dt / self.substeps
         self.kind = ds.task.kind
         self.seed = seed
         raw = tuple(driver.raw_inputs)
@@ -107,6 +115,7 @@ class DriverComponent:
         self.driver.reset(self.seed)
         self._u[0] = self.driver.output
         self._in[:] = 0.0
+        self._count = 0
 
     def set(self, names: Sequence[str], values: np.ndarray) -> None:
         sel = self._sel.get(names)
@@ -143,9 +152,12 @@ class DriverComponent:
         return raw
 
     def do_step(self, t: float, h: float) -> None:
-        if abs(h - self.dt) > 1e-12 * self.dt:
-            raise FmuError(f"{self.name}: stepped with h = {h} s, but the driver was designed "
-                           f"for dt = {self.dt} s")
+        if abs(h - self.h) > 1e-12 * self.h:
+            raise FmuError(f"{self.name}: stepped with h = {h} s, but the driver runs at "
+                           f"dt / substeps = {self.h} s")
+        count, self._count = self._count, self._count + 1
+        if count % self.substeps:
+            return  # hold the output (and the diagnostics) between driver steps
         raw = self._raw_channels()
         self._u[0] = self.driver.step(raw)
         if self._want_diag:

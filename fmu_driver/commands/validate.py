@@ -1,0 +1,27 @@
+"""``fmu-driver validate FILE``: check a scenario file (schema, FMU variables, connections, design)."""
+
+from __future__ import annotations
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("validate", help="check a scenario file without running it",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("file", help="scenario .toml")
+    p.add_argument("--schema-only", action="store_true",
+                   help="only the file's keys and values (no FMU build, no driver design)")
+    p.set_defaults(func=handler)
+
+
+def handler(args) -> int:
+    from ..scenario import build, load
+
+    sc = load(args.file)
+    if not args.schema_only:
+        setup = build(sc, progress=False)
+        n = len(setup.master.signals)
+        print(f"{sc.file}: ok ({sc.driver['task']} task, vehicle {sc.vehicle.fmu}, "
+              f"{len(setup.master.connections)} connections, {n} recorded signals, "
+              f"h = {sc.step} s, {sc.run['duration']} s)")
+    else:
+        print(f"{sc.file}: ok (schema)")
+    return 0

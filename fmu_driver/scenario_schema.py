@@ -1,0 +1,310 @@
+"""The scenario-file schema: every key with its type, unit, default and check, in one table.
+
+:func:`check_document` validates a parsed TOML document against :data:`SCHEMA` and fills the
+defaults; ``docs/scenario.md`` is generated from the same table (:func:`schema_markdown`), so the
+reference page cannot drift from the code. Errors are :class:`ScenarioError` (file, key,
+expectation) with a :mod:`difflib` "did you mean" for misspelt keys.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from .errors import ScenarioError
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scenario key: ``kind`` is one of float, int, bool, str, list[float], list[str], table."""
+
+    kind: str
+    default: Any
+    unit: str
+    doc: str
+    check: Callable[[Any], str | None] | None = None  # returns the expectation if violated
+    choices: tuple[str, ...] = ()
+
+
+def positive(v):
+    return None if v > 0 else "> 0"
+
+
+def non_negative(v):
+    return None if v >= 0 else ">= 0"
+
+
+def probability_window(v):
+    return None if v is None or v > 0 else "> 0 s (or omit the key for the whole run)"
+
+
+SECTIONS: dict[str, str] = {
+    "scenario": "Top-level keys.",
+    "vehicle": "The vehicle (or aircraft) FMU the driver controls.",
+    "vehicle.start": "Start values and parameters of the vehicle FMU, ``name = value`` "
+                     "(SI units, as the FMU declares them). Any key: checked against the FMU's variables.",
+    "fmus": "Further FMUs in the loop (actuators, motion platforms): one table ``[fmus.<name>]`` "
+            "each, with the keys of ``[vehicle]`` (``fmu``, ``fmi_version``, ``interface``, ``start``).",
+    "driver": "The Nash & Cole LQG driver.",
+    "driver.params": "Model parameters (``fmu_driver.model.DriverParams``); omitted ones take the "
+                     "model's defaults.",
+    "driver.vehicle": "Driving task, ``internal_model = \"explicit\"``: the driver's single-track "
+                      "model (``SingleTrack``). Omitted keys are taken from ``[vehicle.start]`` where "
+                      "the names match, else the model's defaults.",
+    "driver.plant": "Pilot task, ``internal_model = \"explicit\"``: the driver's controlled element "
+                    "``Hc(s) = num/den``. Default: the bundled aircraft's ``K (s+z)/(s (s^2+a1 s+a0))`` "
+                    "from ``[vehicle.start]``, else Zaal et al.'s ``Ha(s)``.",
+    "task": "What the human sees and must follow.",
+    "task.target_multisine": "Pilot task, ``target = \"multisine\"``: an inline sum of sines "
+                             "``f(t) = sum A_i sin(n_i w0 t + phi_i)``.",
+    "task.disturbance_multisine": "Pilot task, ``disturbance = \"multisine\"``: as above, added to the "
+                                  "control before the aircraft.",
+    "connections": "Signal routing, ``\"component.input\" = \"component.output\"`` or "
+                   "``\"component.input\" = { source = \"component.output\", gain = 1.0, offset = 0.0 }``. "
+                   "Components: ``vehicle``, ``driver``, ``task`` (forcing) and every ``[fmus.<name>]``. "
+                   "Entries replace the defaults for the same input; the defaults connect the bundled "
+                   "FMUs (see below).",
+    "run": "The run.",
+    "output": "What is written.",
+}
+
+_TASKS = ("pilot", "driving")
+#: Top-level names: the ``title`` key and the sections.
+TOP_LEVEL = ("title", "vehicle", "fmus", "driver", "task", "connections", "run", "output")
+REQUIRED_SECTIONS = ("vehicle", "driver", "run")
+_MODELS = ("explicit", "linearize", "file")
+
+SCHEMA: dict[str, dict[str, Key]] = {
+    "scenario": {
+        "title": Key("str", "", "", "One-line description shown in the summary and the recording."),
+    },
+    "vehicle": {
+        "fmu": Key("str", REQUIRED, "", "Bundled model name (``aircraft_pitch``, ``single_track_linear``, "
+                   "``single_track_nonlinear``) or a path to an ``.fmu`` (relative to the scenario file)."),
+        "fmi_version": Key("str", "2.0", "", "FMI version to build a bundled model for (a path: "
+                           "ignored, the FMU's own version is used).", choices=("2.0", "3.0")),
+        "interface": Key("str", "cs", "", "``cs`` (the FMU's own solver) or ``me`` (Model Exchange, "
+                         "FMI 2.0: integrated by fmu-driver with fixed-step RK4).", choices=("cs", "me")),
+        "start": Key("table", {}, "", "See ``[vehicle.start]``."),
+    },
+    "driver": {
+        "task": Key("str", REQUIRED, "", "``pilot`` (compensatory pitch tracking, Zaal et al. 2009a) "
+                    "or ``driving`` (path following with preview).", choices=_TASKS),
+        "dt": Key("float", 0.01, "s", "Model step of the driver; ``run.step`` must equal it or divide "
+                  "it by an integer.", positive),
+        "internal_model": Key("str", "explicit", "", "The driver's internal vehicle model: "
+                              "``explicit`` (``[driver.plant]`` / ``[driver.vehicle]``), ``linearize`` "
+                              "(linearised from the vehicle FMU by ``fmu_driver.linearize``) or ``file`` "
+                              "(a saved ``LinearModel`` JSON, ``model_file``).", choices=_MODELS),
+        "model_file": Key("str", "", "", "``internal_model = \"file\"``: path of the LinearModel JSON "
+                          "(relative to the scenario file)."),
+        "motion": Key("bool", True, "", "Pilot task: the canals sense the pitch rate (motion on)."),
+        "params": Key("table", {}, "", "See ``[driver.params]``."),
+        "vehicle": Key("table", {}, "", "See ``[driver.vehicle]``."),
+        "plant": Key("table", {}, "", "See ``[driver.plant]``."),
+    },
+    "driver.params": {
+        "q_delta": Key("float", 1.0, "-", "Weight on the squared control in the cost, Eq. (1).", positive),
+        "V_e": Key("float", 1e-3, "rad sqrt(s) | m sqrt(s)", "Visual noise intensity.", non_negative),
+        "V_omega": Key("float", 1e-3, "rad/s sqrt(s)", "Semicircular-canal noise intensity.", non_negative),
+        "V_a": Key("float", 1e-2, "m/s^2 sqrt(s)", "Otolith noise intensity (driving).", non_negative),
+        "W": Key("float", 1e-3, "rad sqrt(s)", "Motor (process) noise intensity on the control.",
+                 non_negative),
+        "tau_vi": Key("float", 0.2, "s", "Visual delay (>= one model step).", non_negative),
+        "tau_ve": Key("float", 0.1, "s", "Vestibular delay (>= one model step).", non_negative),
+        "omega_nm": Key("float", 10.0, "rad/s", "Neuromuscular natural frequency, Eq. (4).", positive),
+        "zeta_nm": Key("float", 0.3, "-", "Neuromuscular damping, Eq. (4).", positive),
+    },
+    "driver.vehicle": {
+        "m": Key("float", 1573.0, "kg", "Mass.", positive),
+        "Iz": Key("float", 2873.0, "kg m^2", "Yaw inertia.", positive),
+        "a": Key("float", 1.1, "m", "CG to front axle.", positive),
+        "b": Key("float", 1.58, "m", "CG to rear axle.", positive),
+        "C_alpha_f": Key("float", 160000.0, "N/rad", "Front axle cornering stiffness.", positive),
+        "C_alpha_r": Key("float", 160000.0, "N/rad", "Rear axle cornering stiffness.", positive),
+        "U": Key("float", 20.0, "m/s", "Forward speed.", positive),
+        "steering_ratio": Key("float", 16.0, "-", "Steering-wheel to road-wheel ratio.", positive),
+        "l_w": Key("float", 0.5, "m", "Lateral-force point ahead of the CG.", None),
+    },
+    "driver.plant": {
+        "num": Key("list[float]", [], "", "Numerator of ``Hc(s)``, descending powers of s."),
+        "den": Key("list[float]", [], "", "Denominator of ``Hc(s)``, descending powers of s."),
+    },
+    "task": {
+        "target": Key("str", "zaal2009a", "", "Pilot: target signal ``zaal2009a`` (Table 1 multisine), "
+                      "``multisine`` (inline, ``[task.target_multisine]``) or ``none``.",
+                      choices=("zaal2009a", "multisine", "none")),
+        "disturbance": Key("str", "zaal2009a", "", "Pilot: disturbance on the control, ``zaal2009a``, "
+                           "``multisine`` or ``none``.", choices=("zaal2009a", "multisine", "none")),
+        "target_scale": Key("float", 1.0, "-", "Pilot: factor on the target amplitudes (a trial's "
+                            "power split).", non_negative),
+        "disturbance_scale": Key("float", 1.0, "-", "Pilot: factor on the disturbance amplitudes.",
+                                 non_negative),
+        "path": Key("str", "iso3888", "", "Driving: target path ``iso3888`` (ISO 3888-1 double lane "
+                    "change), ``straight`` or ``csv`` (waypoints, ``path_file``).",
+                    choices=("iso3888", "straight", "csv")),
+        "path_file": Key("str", "", "", "Driving, ``path = \"csv\"``: waypoint CSV (columns x, y in m)."),
+        "vehicle_width": Key("float", 1.8, "m", "Driving, ISO 3888-1: vehicle width b setting the lane "
+                             "widths.", positive),
+        "vehicle_length": Key("float", 4.7, "m", "Driving: vehicle length for the top view and the "
+                              "lane check.", positive),
+        "x_start": Key("float", 50.0, "m", "Driving, ISO 3888-1: x of the entry of section 1.",
+                       non_negative),
+        "preview_time": Key("float", 1.0, "s", "Driving: preview horizon (points every model step).",
+                            non_negative),
+        "crosswind": Key("str", "none", "", "Driving: lateral disturbance force ``F_w``: ``none`` or "
+                         "``gusts`` (seeded shaped white noise).", choices=("none", "gusts")),
+        "crosswind_intensity": Key("float", 300.0, "N sqrt(s)", "Driving: white-noise intensity W_d "
+                                   "of the gusts (also the driver's disturbance model).", non_negative),
+        "crosswind_tau": Key("float", 0.5, "s", "Driving: time constant of the gust filter "
+                             "1/(tau s + 1).", positive),
+        "target_multisine": Key("table", {}, "", "See ``[task.target_multisine]``."),
+        "disturbance_multisine": Key("table", {}, "", "See ``[task.disturbance_multisine]``."),
+    },
+    "task.target_multisine": {
+        "n": Key("list[float]", REQUIRED, "-", "Harmonic numbers (positive integers)."),
+        "A": Key("list[float]", REQUIRED, "rad", "Amplitudes."),
+        "phi": Key("list[float]", REQUIRED, "rad", "Phases."),
+        "w0": Key("float", REQUIRED, "rad/s", "Base frequency 2 pi / T_m.", positive),
+    },
+    "task.disturbance_multisine": {
+        "n": Key("list[float]", REQUIRED, "-", "Harmonic numbers (positive integers)."),
+        "A": Key("list[float]", REQUIRED, "rad", "Amplitudes."),
+        "phi": Key("list[float]", REQUIRED, "rad", "Phases."),
+        "w0": Key("float", REQUIRED, "rad/s", "Base frequency 2 pi / T_m.", positive),
+    },
+    "run": {
+        "duration": Key("float", REQUIRED, "s", "Simulated time.", positive),
+        "step": Key("float", 0.0, "s", "Communication step h; 0 = the driver's ``dt``.", non_negative),
+        "seed": Key("int", 0, "-", "Seed of every random stream (driver noise, gusts).", non_negative),
+        "noise": Key("bool", True, "", "Driver measurement and motor noise on/off (off: deterministic)."),
+        "analysis_window": Key("float", 0.0, "s", "Summary statistics over the last this many seconds "
+                               "(0 = the whole run).", non_negative),
+        "reference_file": Key("str", "", "", "CSV (header ``time,<name>``) of a measured or reconstructed "
+                              "control signal; the summary reports the VAF of the driver's control "
+                              "against it (Eq. (8) of the paper)."),
+    },
+    "output": {
+        "dir": Key("str", "runs/{stem}", "", "Output directory (relative to the working directory; "
+                   "``{stem}`` = scenario file name without suffix)."),
+        "signals": Key("list[str]", [], "", "Signals to record, ``component.variable``; empty = all "
+                       "exchanged signals and the driver's internals."),
+        "rerun": Key("bool", True, "", "Write the rerun recording ``run.rrd``."),
+        "chunk": Key("int", 500, "steps", "Rows per block sent to the sinks.", positive),
+    },
+}
+
+
+def _type_ok(kind: str, v: Any) -> bool:
+    if kind == "float":
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+    if kind == "int":
+        return isinstance(v, int) and not isinstance(v, bool)
+    if kind == "bool":
+        return isinstance(v, bool)
+    if kind == "str":
+        return isinstance(v, str)
+    if kind == "table":
+        return isinstance(v, dict)
+    if kind == "list[float]":
+        return isinstance(v, list) and all(_type_ok("float", x) for x in v)
+    if kind == "list[str]":
+        return isinstance(v, list) and all(isinstance(x, str) for x in v)
+    raise AssertionError(kind)
+
+
+_KIND_TEXT = {"float": "a number", "int": "an integer", "bool": "true or false", "str": "a string",
+              "table": "a table", "list[float]": "a list of numbers", "list[str]": "a list of strings"}
+
+
+def did_you_mean(name: str, options) -> str:
+    close = difflib.get_close_matches(name, list(options), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def check_table(file, section: str, table: dict, schema: dict[str, Key]) -> dict[str, Any]:
+    """Validate ``table`` against ``schema``; return it with defaults filled in."""
+    out: dict[str, Any] = {}
+    for key in table:
+        if key not in schema:
+            if section == "scenario":
+                raise ScenarioError(file, "", f"unknown section or key '{key}'"
+                                    f"{did_you_mean(key, TOP_LEVEL)}; expected: {', '.join(TOP_LEVEL)}")
+            raise ScenarioError(file, section, f"unknown key '{key}'{did_you_mean(key, schema)}; "
+                                f"expected one of: {', '.join(schema)}")
+    for key, spec in schema.items():
+        full = f"{section}.{key}" if section != "scenario" else key
+        if key not in table:
+            if spec.default is REQUIRED:
+                raise ScenarioError(file, full, f"missing; expected {_KIND_TEXT[spec.kind]}"
+                                    f"{' in ' + spec.unit if spec.unit and spec.unit != '-' else ''}: "
+                                    f"{spec.doc}")
+            out[key] = spec.default
+            continue
+        v = table[key]
+        if not _type_ok(spec.kind, v):
+            raise ScenarioError(file, full, f"expected {_KIND_TEXT[spec.kind]}, got "
+                                f"{type(v).__name__} {v!r}")
+        if spec.kind == "float":
+            v = float(v)
+            if not math.isfinite(v):
+                raise ScenarioError(file, full, f"expected a finite number, got {v!r}")
+        if spec.choices and v not in spec.choices:
+            raise ScenarioError(file, full, f"expected one of {', '.join(map(repr, spec.choices))}, "
+                                f"got {v!r}{did_you_mean(v, spec.choices)}")
+        if spec.check is not None and spec.kind in ("float", "int"):
+            problem = spec.check(v)
+            if problem:
+                raise ScenarioError(file, full, f"out of range: expected {problem}"
+                                    f"{' ' + spec.unit if spec.unit and spec.unit != '-' else ''}, got {v!r}")
+        out[key] = v
+    return out
+
+
+def schema_markdown() -> str:
+    """The reference page ``docs/scenario.md``, generated from :data:`SCHEMA`."""
+    lines = ["# Scenario file reference", "",
+             "A scenario is a TOML file (read with `tomllib`). This page is generated from",
+             "`fmu_driver/scenario_schema.py` (`python -m fmu_driver.scenario_schema > docs/scenario.md`);",
+             "a test keeps the two identical. Units are SI; `-` means dimensionless. Unknown keys,",
+             "wrong types, missing required keys and out-of-range values are errors naming the file",
+             "and the key (`fmu-driver validate FILE` checks a file without running it).", ""]
+    for section, keys in SCHEMA.items():
+        title = "Top level" if section == "scenario" else f"`[{section}]`"
+        lines += [f"## {title}", "", SECTIONS[section].replace("``", "`"), ""]
+        lines += ["| key | type | unit | default | meaning |", "|---|---|---|---|---|"]
+        for key, spec in keys.items():
+            default = "*required*" if spec.default is REQUIRED else f"`{_toml(spec.default)}`"
+            meaning = spec.doc.replace("``", "`")
+            if spec.choices:
+                meaning += " One of " + ", ".join(f"`{c}`" for c in spec.choices) + "."
+            lines.append(f"| `{key}` | {spec.kind} | {spec.unit or ''} | {default} | {meaning} |")
+        lines.append("")
+    lines += ["## `[vehicle.start]` and `[fmus.<name>.start]`", "", SECTIONS["vehicle.start"].replace("``", "`"), "",
+              "## `[fmus.<name>]`", "", SECTIONS["fmus"].replace("``", "`"), "",
+              "## `[connections]`", "", SECTIONS["connections"].replace("``", "`"), "",
+              "Default connections (bundled FMUs):", "",
+              "- pilot: `driver.f_t = task.f_t`, `driver.theta = vehicle.theta`, `driver.q = vehicle.q`,",
+              "  `vehicle.u = driver.u`, `vehicle.f_d = task.f_d`;",
+              "- driving: `driver.x/y/psi/r/a_y = vehicle.x/y/psi/r/a_y`, `vehicle.delta_sw = driver.delta_sw`,",
+              "  `vehicle.F_w = task.F_w` (with `crosswind = \"gusts\"`).", "",
+              "The task component `task` outputs `f_t`, `f_d` (pilot) and `F_w` (driving gusts).", ""]
+    return "\n".join(lines)
+
+
+def _toml(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, dict):
+        return "{}"
+    return repr(v).replace("'", '"')
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(schema_markdown(), end="")
