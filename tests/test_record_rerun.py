@@ -310,3 +310,15 @@ def test_bad_block_shape_is_one_clear_line(tmp_path):
     sink.close()
     sink.close()  # idempotent
     assert os.path.getsize(tmp_path / "run.rrd") > 0
+
+
+def test_caller_may_reuse_its_block_buffer(tmp_path):
+    sink = RerunSink(tmp_path / "run.rrd", chunk_steps=100)
+    sink.open(RunInfo(), SIGNALS[:1])
+    buf = np.empty((4, 1))
+    for k in range(3):
+        buf[:] = k
+        sink.write(np.arange(4 * k, 4 * k + 4), np.arange(4 * k, 4 * k + 4) * DT, buf)
+    sink.close()
+    got = read_scalar_series(tmp_path / "run.rrd")[SIGNALS[0].path].values
+    np.testing.assert_array_equal(got, np.repeat([0.0, 1.0, 2.0], 4))

@@ -26,8 +26,8 @@ def blocks(sizes, seed=3):
         k += n
 
 
-def write(path, sizes, status="ok"):
-    sink = ResultsSink(path)
+def write(path, sizes, status="ok", row_group_rows=10):
+    sink = ResultsSink(path, row_group_rows=row_group_rows)
     sink.open(INFO, SIGNALS)
     written = list(blocks(sizes))
     for b in written:
@@ -47,7 +47,9 @@ def test_round_trip_is_exact(tmp_path):
     for j, s in enumerate(SIGNALS):
         np.testing.assert_array_equal(data[s.path], values[:, j])
     assert data["step"].dtype == np.int64 and data["time"].dtype == np.float64
-    assert pq.ParquetFile(path).num_row_groups == 4  # one row group per block
+    # blocks of 5, 1, 17, 8 with row_group_rows=10: groups of 23 and 8 rows
+    meta = pq.ParquetFile(path).metadata
+    assert [meta.row_group(i).num_rows for i in range(meta.num_row_groups)] == [23, 8]
     assert not (tmp_path / "results.parquet.partial").exists()
 
 
@@ -118,3 +120,15 @@ def test_bad_block_and_write_after_close(tmp_path):
     sink.close()
     with pytest.raises(RuntimeError, match="before open"):
         sink.write(np.arange(2), np.zeros(2), np.zeros((2, 3)))
+
+
+def test_caller_may_reuse_its_block_buffer(tmp_path):
+    path = tmp_path / "results.parquet"
+    sink = ResultsSink(path, row_group_rows=100)
+    sink.open(INFO, SIGNALS)
+    buf = np.empty((4, 3))
+    for k in range(3):
+        buf[:] = k
+        sink.write(np.arange(4 * k, 4 * k + 4), np.zeros(4), buf)
+    sink.close()
+    np.testing.assert_array_equal(read_results(path)["/vehicle/theta"], np.repeat([0.0, 1.0, 2.0], 4))

@@ -1,9 +1,14 @@
 """Stream a run to rerun: a ``.rrd`` file, a live viewer, or both.
 
-Blocks from the master are buffered until ``chunk_steps`` rows are there, then sent
-with one ``send_columns`` call per entity on two timelines: ``sim_time`` (duration;
-rerun stores int64 nanoseconds, so times are rounded to the nearest 1 ns) and ``step``
-(sequence). The entity layout is documented in ``docs/recording.md``.
+Blocks from the master are buffered until ``chunk_steps`` rows are there, then sent as
+one rerun chunk per entity on two timelines: ``sim_time`` (duration; rerun stores int64
+nanoseconds, so times are rounded to the nearest 1 ns) and ``step`` (sequence). The
+scalar series of a chunk go out in a single ``send_record_batch`` call (one Arrow column
+per entity, tagged as ``Scalars``): the same chunks ``send_columns`` makes, one call per
+chunk instead of one per entity (measured about 2x less Python overhead with 40
+signals, see ``benchmarks/bench_rerun.py``); the top view uses ``send_columns``. Every
+chunk is pushed on to the file as it is sent, so a run that dies leaves a readable
+recording of the chunks sent before. The entity layout is in ``docs/recording.md``.
 
 The sink owns a dedicated :class:`rerun.RecordingStream` (application id
 ``"fmu-driver"``), never the global one. A viewer that cannot be reached (``spawn``
@@ -23,6 +28,7 @@ from typing import Any, Sequence
 from urllib.parse import urlparse
 
 import numpy as np
+import pyarrow as pa
 import rerun as rr
 
 from .blueprint import default_blueprint, group_of, series_name
@@ -50,6 +56,11 @@ class RerunSink:
         Port of the spawned viewer's gRPC server.
     probe_timeout
         Seconds to wait for a viewer's TCP port before giving up on it.
+    sync_chunks
+        Wait after every chunk until it is written: a process killed later (e.g. by a
+        crashing FMU) loses at most the rows still buffered. ``False``: the writer thread
+        catches up in the background (faster on a busy machine; a hard crash may also lose
+        the last chunks sent).
     """
 
     def __init__(
@@ -58,9 +69,10 @@ class RerunSink:
         *,
         spawn: bool = False,
         connect_url: str | None = None,
-        chunk_steps: int = 500,
+        chunk_steps: int = 1000,
         spawn_port: int = 9876,
         probe_timeout: float = 1.0,
+        sync_chunks: bool = True,
     ) -> None:
         if spawn and connect_url:
             raise ValueError("RerunSink: give spawn=True or connect_url, not both")
@@ -72,9 +84,11 @@ class RerunSink:
         self.chunk_steps = int(chunk_steps)
         self.spawn_port = int(spawn_port)
         self.probe_timeout = float(probe_timeout)
+        self.sync_chunks = bool(sync_chunks)
         self.viewer_url: str | None = None
         self._rec: rr.RecordingStream | None = None
         self._signals: list[Signal] = []
+        self._schema = _scalar_schema([])
         self._info = RunInfo()
         self._buf: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._buffered = 0
@@ -92,6 +106,7 @@ class RerunSink:
         """Attach the sinks, save the blueprint, log the static metadata, names, units and geometry."""
         check_signals(signals)
         self._signals, self._info = list(signals), info
+        self._schema = _scalar_schema(self._signals)
         self._pose_idx = self._pose_indices(info)
         self._buf, self._buffered, self._trajectory, self._last = [], 0, [], None
         self._closed, self._flushing = False, True
@@ -162,20 +177,21 @@ class RerunSink:
         time = np.concatenate([b[1] for b in self._buf])
         values = np.concatenate([b[2] for b in self._buf])
         self._buf, self._buffered = [], 0
-        index = _index(step, time)
-        for j, s in enumerate(self._signals):
-            self._rec.send_columns(s.path, indexes=index, columns=rr.Scalars.columns(scalars=values[:, j]))
+        ns = np.rint(time * 1e9).astype(np.int64).astype("timedelta64[ns]")
+        columns = [pa.array(step), pa.array(ns)] + [pa.array(v) for v in np.ascontiguousarray(values.T)]
+        batch = pa.RecordBatch.from_arrays(columns, schema=self._schema)
+        self._rec.send_record_batch(batch, index=["step", "sim_time"])
         if self._pose_idx is not None:
             self._send_pose(step, time, values)
         self._last = (int(step[-1]), float(time[-1]))
-        self._flush()
+        self._flush(wait=self.sync_chunks)
 
-    def _flush(self) -> None:
-        """Push the sent chunks to the file (and viewer): a crash later cannot lose them."""
+    def _flush(self, *, wait: bool = True) -> None:
+        """Push the sent chunks on to the file (and viewer); ``wait``: until they are written."""
         if self._rec is None or not self._flushing:
             return
         try:
-            self._rec.flush(timeout_sec=2.0)
+            self._rec.flush(timeout_sec=2.0 if wait else 0.0)
         except RuntimeError as err:  # a viewer that stopped answering; keep the file going
             self._flushing = False
             self._warn(f"rerun: viewer at {self.viewer_url} stopped receiving ({str(err).splitlines()[0]})")
@@ -298,6 +314,21 @@ def _md_value(value: Any) -> str:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     return str(value).replace("|", "\\|").replace("\n", " ")
+
+
+def _scalar_schema(signals: Sequence[Signal]) -> pa.Schema:
+    """Arrow schema of a chunk of all scalar series: the two timelines, one ``Scalars`` column per entity."""
+    fields = [pa.field("step", pa.int64()), pa.field("sim_time", pa.duration("ns"))]
+    for s in signals:
+        meta = {
+            "rerun:kind": "data",
+            "rerun:entity_path": s.path,
+            "rerun:archetype": "rerun.archetypes.Scalars",
+            "rerun:component": "Scalars:scalars",
+            "rerun:component_type": "rerun.components.Scalar",
+        }
+        fields.append(pa.field(f"{s.path}:Scalars:scalars", pa.float64(), metadata=meta))
+    return pa.schema(fields)
 
 
 def _index(step: np.ndarray, time: np.ndarray) -> list[rr.TimeColumn]:

@@ -1,8 +1,11 @@
 """The results table: every signal of a run as one Parquet file (pyarrow).
 
 Columns are ``step`` (int64), ``time`` (float64, s) and one float64 column per signal,
-named by its entity path (e.g. ``/vehicle/theta``). Every block the master hands over
-becomes one Parquet row group as it arrives. The file is written as ``<name>.partial``
+named by its entity path (e.g. ``/vehicle/theta``). Blocks are written as Parquet row
+groups as they arrive, each row group collecting at least ``row_group_rows`` rows (a row
+group costs a few ms of fixed overhead for 40 columns, and Parquet makes rows readable
+only once the footer is written at close, so smaller groups would buy nothing). The
+file is written as ``<name>.partial``
 and renamed to ``<name>`` by :meth:`ResultsSink.close`, which also stores the run's
 status (``"ok"`` or the reason it stopped) in the file's key-value metadata, so a run
 that failed half way leaves a valid file with every row written before the failure.
@@ -41,12 +44,21 @@ class ResultsSink:
         until :meth:`close`.
     compression
         Parquet codec (``"zstd"``, ``"snappy"``, ``"none"``, ...).
+    row_group_rows
+        Blocks are buffered until this many rows, then written as one row group.
     """
 
-    def __init__(self, path: str | os.PathLike[str], *, compression: str = "zstd") -> None:
+    def __init__(
+        self, path: str | os.PathLike[str], *, compression: str = "zstd", row_group_rows: int = 4096
+    ) -> None:
+        if int(row_group_rows) < 1:
+            raise ValueError(f"ResultsSink: row_group_rows must be a positive integer, got {row_group_rows!r}")
         self.path = Path(path)
         self.partial_path = self.path.with_name(self.path.name + ".partial")
         self.compression = compression
+        self.row_group_rows = int(row_group_rows)
+        self._buf: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._buffered = 0
         self._writer: pq.ParquetWriter | None = None
         self._schema: pa.Schema | None = None
         self._closed = False
@@ -68,13 +80,25 @@ class ResultsSink:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._writer = pq.ParquetWriter(self.partial_path, self._schema, compression=self.compression)
         self._closed = False
+        self._buf, self._buffered = [], 0
         self.rows_written = 0
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
-        """Append one block as one row group."""
+        """Append a block; write a row group once ``row_group_rows`` rows are buffered."""
         if self._writer is None or self._schema is None:
             raise RuntimeError("ResultsSink.write called before open (or after close)")
-        step, time, values = check_block(step, time, values, len(self._schema) - 2)
+        block = check_block(step, time, values, len(self._schema) - 2)
+        self._buf.append(block)
+        self._buffered += len(block[0])
+        if self._buffered >= self.row_group_rows:
+            self._write_row_group()
+
+    def _write_row_group(self) -> None:
+        if not self._buf or self._writer is None or self._schema is None:
+            return
+        step, time = (np.concatenate([b[i] for b in self._buf]) for i in (0, 1))
+        values = np.concatenate([b[2] for b in self._buf])
+        self._buf, self._buffered = [], 0
         arrays = [pa.array(step), pa.array(time)] + [pa.array(values[:, j]) for j in range(values.shape[1])]
         self._writer.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
         self.rows_written += len(step)
@@ -85,7 +109,10 @@ class ResultsSink:
             self._closed = True
             return
         self._closed = True
-        writer, self._writer = self._writer, None
+        try:
+            self._write_row_group()
+        finally:
+            writer, self._writer = self._writer, None
         try:
             writer.add_key_value_metadata({STATUS_KEY: str(status)})
         finally:

@@ -10,6 +10,7 @@ behind for everything written before ``close``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any, Protocol, Sequence
 
@@ -58,7 +59,10 @@ class Sink(Protocol):
         """Start a run; ``signals`` fixes the column order of every later block."""
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
-        """Append a block: ``step`` (n,) int64, ``time`` (n,) float64, ``values`` (n, len(signals))."""
+        """Append a block: ``step`` (n,) int64, ``time`` (n,) float64, ``values`` (n, len(signals)).
+
+        The caller may reuse the arrays after the call: a sink that buffers copies them.
+        """
 
     def close(self, status: str = "ok") -> None:
         """Finish the run ("ok", or a one-line reason it stopped); idempotent."""
@@ -88,10 +92,13 @@ def check_signals(signals: Sequence[Signal]) -> None:
 def check_block(
     step: np.ndarray, time: np.ndarray, values: np.ndarray, n_signals: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coerce a block to (int64 (n,), float64 (n,), float64 (n, n_signals)) or raise ValueError."""
-    step = np.asarray(step, dtype=np.int64).reshape(-1)
-    time = np.asarray(time, dtype=np.float64).reshape(-1)
-    values = np.asarray(values, dtype=np.float64)
+    """Copy a block to (int64 (n,), float64 (n,), float64 (n, n_signals)) or raise ValueError.
+
+    Copies, so a sink may buffer the block while the caller reuses its arrays.
+    """
+    step = np.array(step, dtype=np.int64).reshape(-1)
+    time = np.array(time, dtype=np.float64).reshape(-1)
+    values = np.array(values, dtype=np.float64)
     if values.ndim == 1 and n_signals == 1:
         values = values[:, None]
     n = len(step)
@@ -103,6 +110,7 @@ def check_block(
     return step, time, values
 
 
+@functools.lru_cache(maxsize=1)
 def software_versions() -> dict[str, str]:
     """Versions of Python and the packages that produce a run (for the run's metadata)."""
     import platform
@@ -124,5 +132,5 @@ def run_info_dict(info: RunInfo) -> dict[str, Any]:
         "title": info.title,
         "metadata": info.metadata,
         "pose": list(info.pose) if info.pose else None,
-        "versions": software_versions(),
+        "versions": dict(software_versions()),
     }

@@ -1,0 +1,134 @@
+"""Cost of recording a run: the same run with the rerun file sink on versus off.
+
+Usage::
+
+    python benchmarks/bench_rerun.py [--steps 9000] [--signals 40] [--chunk-steps 1000] [--top-view] [--repeats 5]
+
+The run is any callable ``run_scenario(sinks) -> simulated seconds`` that opens the sinks,
+writes its blocks and closes them (the Sink protocol of ``fmu_driver.record.sink``). The
+default is a synthetic run: a stable discrete LTI system with ``--signals`` states driven
+by seeded white noise, stepped one step at a time in numpy (dt = 0.01 s), handed to the sinks in blocks of 100 steps, as
+the master does. To measure a real scenario, pass another callable to :func:`compare`
+(e.g. the 90 s pitch-tracking scenario through the master).
+
+Reported, each configuration the best of ``--repeats`` runs, interleaved in one process:
+wall time, ratio to the run without sinks, overhead per step, recording size per
+simulated minute.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from fmu_driver.record import RerunSink, ResultsSink, RunInfo, Signal
+from fmu_driver.record.sink import Sink
+
+RunScenario = Callable[[Sequence[Sink]], float]
+GROUPS = ("forcing", "response", "percept", "estimate", "control", "cost")
+
+
+def synthetic_scenario(
+    n_steps: int = 9000, n_signals: int = 40, dt: float = 0.01, block: int = 100, top_view: bool = False
+) -> RunScenario:
+    """A run producing ``n_signals`` smooth signals for ``n_steps`` steps, step by step.
+
+    ``top_view``: the first three signals are a vehicle's x, y, heading (a driving task:
+    the rerun sink also draws the pose and the growing trajectory per chunk).
+    """
+    rng = np.random.default_rng(0)
+    a = np.linalg.qr(rng.standard_normal((n_signals, n_signals)))[0] * 0.999  # stable, rotating
+    b = rng.standard_normal(n_signals) * 0.01
+    w = rng.standard_normal(n_steps)
+    signals = [Signal(f"/bench/{GROUPS[j % 6]}/s{j:02d}", "m", f"state {j}", GROUPS[j % 6]) for j in range(n_signals)]
+    info = RunInfo(title="synthetic benchmark run", metadata={"steps": n_steps, "signals": n_signals})
+    if top_view:
+        info.pose = tuple(s.path for s in signals[:3])  # type: ignore[assignment]
+        info.geometry = {"path": np.column_stack([np.linspace(0, 200, 100), np.zeros(100)]), "cones": np.zeros((30, 2))}
+
+    def run(sinks: Sequence[Sink]) -> float:
+        for s in sinks:
+            s.open(info, signals)
+        x = np.zeros(n_signals)
+        buf = np.empty((block, n_signals))
+        for k0 in range(0, n_steps, block):
+            n = min(block, n_steps - k0)
+            for i in range(n):
+                x = a @ x + b * w[k0 + i]
+                buf[i] = x
+            step = np.arange(k0, k0 + n)
+            for s in sinks:
+                s.write(step, step * dt, buf[:n])
+        for s in sinks:
+            s.close("ok")
+        return n_steps * dt
+
+    run.n_steps = n_steps  # type: ignore[attr-defined]
+    return run
+
+
+def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, repeats: int = 5) -> list[dict]:
+    """Time ``run_scenario`` without sinks, with the rerun file sink, with the results file, with both."""
+    configs: dict[str, Callable[[Path], list[Sink]]] = {
+        "no sink": lambda d: [],
+        "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
+        "rerun file, async": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps, sync_chunks=False)],
+        "results file": lambda d: [ResultsSink(d / "results.parquet")],
+        "rerun + results": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps), ResultsSink(d / "results.parquet")],
+    }
+    best = {name: np.inf for name in configs}
+    sizes: dict[str, dict[str, int]] = {}
+    sim_s = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for name, make in configs.items():
+                out = Path(tmp) / f"{name.replace(' ', '_')}_{r}"
+                out.mkdir()
+                sinks = make(out)
+                t0 = time.perf_counter()
+                sim_s = run_scenario(sinks)
+                best[name] = min(best[name], time.perf_counter() - t0)
+                sizes[name] = {p.name: p.stat().st_size for p in out.iterdir()}
+    base = best["no sink"]
+    rows = []
+    for name in configs:
+        size = sum(sizes[name].values())
+        rows.append({
+            "config": name,
+            "wall_s": best[name],
+            "ratio": best[name] / base,
+            "overhead_us_per_step": (best[name] - base) / n_steps * 1e6,
+            "MB_per_sim_min": size / 1e6 / (sim_s / 60.0),
+        })
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--steps", type=int, default=9000)
+    p.add_argument("--signals", type=int, default=40)
+    p.add_argument("--chunk-steps", type=int, default=1000)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--top-view", action="store_true", help="a driving task: pose and trajectory in /top")
+    args = p.parse_args(argv)
+    run = synthetic_scenario(args.steps, args.signals, top_view=args.top_view)
+    rows = compare(run, args.steps, args.chunk_steps, args.repeats)
+    print(f"# {args.steps} steps x {args.signals} signals, dt = 0.01 s, rerun chunk_steps = {args.chunk_steps}, "
+          f"top view {'on' if args.top_view else 'off'}, "
+          f"best of {args.repeats}; {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}")
+    print("| sinks | wall [s] | ratio to no sink | overhead [us/step] | files [MB per sim. minute] |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['config']} | {r['wall_s']:.3f} | {r['ratio']:.2f} | {r['overhead_us_per_step']:.1f} | {r['MB_per_sim_min']:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
