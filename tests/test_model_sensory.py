@@ -44,3 +44,12 @@ def test_neuromuscular_unit_dc_gain_and_resonance_near_omega(omega, zeta):
 def test_neuromuscular_rejects_bad_parameters(omega, zeta, name):
     with pytest.raises(ModelError, match=name):
         sensory.neuromuscular(omega, zeta)
+
+
+def test_neuromuscular_state_space_equals_the_transfer_function():
+    import control
+    A, B, C = sensory.neuromuscular_ss(12.0, 0.3)
+    ss = control.ss(A, B, C, 0)
+    tf = sensory.neuromuscular(12.0, 0.3)
+    for w in (0.5, 12.0, 40.0):
+        assert complex(ss(1j * w)) == pytest.approx(complex(tf(1j * w)), rel=1e-12)

@@ -17,6 +17,15 @@ def zoh(sys: control.LTI, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return tuple(np.atleast_2d(np.asarray(m, dtype=float)) for m in (d.A, d.B, d.C, d.D))
 
 
+def zoh_matrices(A, B, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Ad, Bd)`` of the exact ZOH discretisation: ``expm([[A, B], [0, 0]] dt)`` (Van Loan)."""
+    n, m = B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = A, B
+    E = scipy.linalg.expm(M * dt)
+    return E[:n, :n], E[:n, n:]
+
+
 def relative_degree(tf: control.TransferFunction) -> int:
     """Degree of the denominator minus degree of the numerator of a SISO transfer function."""
     num = np.trim_zeros(np.atleast_1d(tf.num[0][0]), "f")

@@ -8,6 +8,7 @@ the second-order fit of Pick & Cole (2007), Eq. (4).
 from __future__ import annotations
 
 import control
+import numpy as np
 
 from ..errors import ModelError
 
@@ -24,9 +25,20 @@ def semicircular_canals() -> control.TransferFunction:
 
 def neuromuscular(omega_nm: float, zeta_nm: float) -> control.TransferFunction:
     """Eq. (4): H_nm(s) = omega_nm^2 / (s^2 + 2 zeta_nm omega_nm s + omega_nm^2)."""
+    _check_nm(omega_nm, zeta_nm)
+    w2 = omega_nm * omega_nm
+    return control.tf([w2], [1.0, 2.0 * zeta_nm * omega_nm, w2])
+
+
+def neuromuscular_ss(omega_nm: float, zeta_nm: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (4) as ``(A, B, C)`` with states (position, rate): the fast path of every design."""
+    _check_nm(omega_nm, zeta_nm)
+    A = np.array([[0.0, 1.0], [-omega_nm**2, -2.0 * zeta_nm * omega_nm]])
+    return A, np.array([[0.0], [omega_nm**2]]), np.array([[1.0, 0.0]])
+
+
+def _check_nm(omega_nm, zeta_nm):
     if not omega_nm > 0:
         raise ModelError(f"omega_nm must be > 0 rad/s, got {omega_nm!r}")
     if not zeta_nm > 0:
         raise ModelError(f"zeta_nm must be > 0, got {zeta_nm!r}")
-    w2 = omega_nm * omega_nm
-    return control.tf([w2], [1.0, 2.0 * zeta_nm * omega_nm, w2])

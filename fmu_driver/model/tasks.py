@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import ModelError
 from . import sensory
-from .lti import h2_norm, relative_degree, strictly_proper, zoh
+from .lti import h2_norm, relative_degree, strictly_proper, zoh, zoh_matrices
 from .params import DriverParams
 from .plant import Block, Combo, shift_register
 
@@ -104,8 +104,9 @@ class _Task:
         key = (dt, self._behind(params, dt))
         if key not in self._cache:
             self._cache[key] = self._fixed_blocks(*key)
-        nm = _block("nm", sensory.neuromuscular(params.omega_nm, params.zeta_nm), dt,
-                    [[("delta_hat", 1.0), ("w", 1.0)]], [self.control_signal])
+        A, B, C = sensory.neuromuscular_ss(params.omega_nm, params.zeta_nm)
+        Ad, Bd = zoh_matrices(A, B, dt)
+        nm = Block("nm", Ad, Bd, C, np.zeros((1, 1)), [[("delta_hat", 1.0), ("w", 1.0)]], [self.control_signal])
         return [nm] + self._cache[key]
 
     def _behind(self, params: DriverParams, dt: float) -> int:
