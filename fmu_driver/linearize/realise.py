@@ -48,7 +48,7 @@ def _choose_order(s: np.ndarray, floor: float = 1e-10) -> int:
     return int(np.argmax(gaps)) + 1
 
 
-def era(markov: np.ndarray, order: int | None = None, max_blocks: int = 50) -> EraResult:
+def era(markov: np.ndarray, order: int | None = None, max_blocks: int = 30) -> EraResult:
     """Eigensystem realisation algorithm (Juang & Pappa 1985, Eqs. 11-17).
 
     Parameters
