@@ -322,3 +322,46 @@ def test_caller_may_reuse_its_block_buffer(tmp_path):
     sink.close()
     got = read_scalar_series(tmp_path / "run.rrd")[SIGNALS[0].path].values
     np.testing.assert_array_equal(got, np.repeat([0.0, 1.0, 2.0], 4))
+
+
+def test_live_viewer_and_file_together(tmp_path, caplog):
+    """A reachable gRPC endpoint (rerun's own proxy server on loopback, as a viewer hosts it)."""
+    import uuid
+
+    import rerun as rr
+
+    server = rr.RecordingStream("fmu-driver-test-server", recording_id=uuid.uuid4())
+    url = server.serve_grpc(grpc_port=closed_loopback_port())
+    try:
+        with caplog.at_level(logging.WARNING, logger="fmu_driver.record"):
+            sink = RerunSink(tmp_path / "run.rrd", connect_url=url, chunk_steps=11)
+            sink.open(driving_info(), SIGNALS)
+            step, time, values = make_run(30)
+            sink.write(step, time, values)
+            sink.close()
+        assert sink.viewer_url == url and not caplog.records
+        np.testing.assert_array_equal(read_scalar_series(tmp_path / "run.rrd")["/vehicle/x"].values, values[:, 2])
+    finally:
+        server.disconnect()
+
+
+def test_recording_equals_the_results_file(tmp_path):
+    """Both sinks fed the same blocks, as the master does: every series equals the results column."""
+    from fmu_driver.record import ResultsSink, read_results
+
+    step, time, values = make_run(sum(BLOCKS))
+    sinks = [RerunSink(tmp_path / "run.rrd", chunk_steps=11), ResultsSink(tmp_path / "results.parquet", row_group_rows=16)]
+    for s in sinks:
+        s.open(driving_info(), SIGNALS)
+    k = 0
+    for n in BLOCKS:
+        for s in sinks:
+            s.write(step[k : k + n], time[k : k + n], values[k : k + n])
+        k += n
+    for s in sinks:
+        s.close("ok")
+    table, series = read_results(tmp_path / "results.parquet"), read_scalar_series(tmp_path / "run.rrd")
+    for s in SIGNALS:
+        np.testing.assert_array_equal(series[s.path].step, table["step"])
+        assert np.max(np.abs(series[s.path].time - table["time"])) <= 0.5e-9
+        assert np.max(np.abs(series[s.path].values - table[s.path])) <= 1e-12
