@@ -128,6 +128,9 @@ def main(argv: list[str] | None = None) -> None:
     print("|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['config']} | {r['wall_s']:.3f} | {r['ratio']:.2f} | {r['overhead_us_per_step']:.1f} | {r['MB_per_sim_min']:.2f} |")
+    rerun = next(r for r in rows if r["config"] == "rerun file")
+    print(f"# target <= 1.3x: met by any run that itself costs >= {rerun['overhead_us_per_step'] / 0.3:.0f} us/step "
+          f"(ratio = 1 + overhead / run cost per step)")
 
 
 if __name__ == "__main__":

@@ -57,6 +57,7 @@ def driving_info() -> RunInfo:
             "path": np.column_stack([np.linspace(0.0, 120.0, 61), 1.5 * np.tanh(np.linspace(-3, 3, 61))]),
             "cones": np.array([[0.0, 0.9], [0.0, -0.9], [13.5, 0.9], [13.5, -0.9], [30.0, 4.3]]),
             "vehicle_size": (4.2, 1.75),
+            "lanes": [np.array([[0.0, 2.0], [120.0, 2.0]]), np.array([[0.0, -2.0], [120.0, -2.0]])],
         },
         pose=POSE,
     )
@@ -182,6 +183,10 @@ def test_top_view_holds_path_cones_trajectory_and_pose(recording):
 
     (road,) = strips(entity_chunks(path, "/top/path", static=True))
     np.testing.assert_array_equal(road[0], (geometry["path"] * flip).astype(np.float32))
+    lanes = strips(entity_chunks(path, "/top/lanes", static=True))[0]
+    assert len(lanes) == 2
+    for got, want in zip(lanes, geometry["lanes"]):
+        np.testing.assert_array_equal(got, (want * flip).astype(np.float32))
     cones = np.array(column(entity_chunks(path, "/top/cones", static=True), "Points2D:positions")[0])
     np.testing.assert_array_equal(cones, (geometry["cones"] * flip).astype(np.float32))
 

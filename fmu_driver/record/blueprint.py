@@ -77,7 +77,7 @@ def default_blueprint(signals: Sequence[Signal], *, top_view: bool = False) -> r
         channels: dict[str, list[str]] = defaultdict(list)
         for s in by_group["percept"]:
             channels[percept_channel(s.path)].append(s.path)
-        panels.append(_tabs("percepts", {k: v for k, v in channels.items()}))
+        panels.append(_tabs("percepts", dict(channels)))
     if by_group["estimate"]:
         pairs = {s.path.removeprefix("/driver/estimate/"): [s.path] + ([s.truth] if s.truth else [])
                  for s in by_group["estimate"]}
