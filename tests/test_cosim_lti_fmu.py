@@ -342,7 +342,7 @@ def test_inputs_outputs_parameters_listed(lti_fmus):
 
 def test_unknown_variable_suggests_and_lists(lti_fmus):
     comp = FmuComponent(lti_fmus["fmi3"], name="veh")
-    with pytest.raises(FmuError, match=r"veh: FMU Plant3.fmu has no variable 'pich'.*did you mean 'pitch'.*"
+    with pytest.raises(FmuError, match=r"veh: FMU 'Plant3' has no variable 'pich'.*did you mean 'pitch'.*"
                                        r"its variables are: time, stick, pitch"):
         comp.variable("pich")
     with pytest.raises(FmuError, match="did you mean 'fail_time'"):

@@ -161,7 +161,7 @@ class FmuComponent:
         except KeyError:
             names = list(self._vars)
             listing = ", ".join(names[:40]) + (" ..." if len(names) > 40 else "")
-            raise FmuError(f"{self.name}: FMU {self.path.name} has no variable {name!r}"
+            raise FmuError(f"{self.name}: FMU {self.model_description.modelName!r} has no variable {name!r}"
                            f"{suggest(name, names)}; its variables are: {listing}") from None
 
     def _real_vrs(self, names: Sequence[str], purpose: str) -> list[int]:

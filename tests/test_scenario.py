@@ -1,0 +1,162 @@
+"""Scenario files: bad input (each fault a test), bundled scenarios, the schema reference page."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmu_driver.cli import main
+from fmu_driver.errors import ScenarioError
+from fmu_driver.scenario import build, from_dict, load, summarize, vaf
+from fmu_driver.scenario_schema import schema_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+SCEN = ROOT / "scenarios"
+
+BASE = {
+    "vehicle": {"fmu": "aircraft_pitch"},
+    "driver": {"task": "pilot", "dt": 0.01},
+    "run": {"duration": 1.0},
+}
+
+
+def _doc(**changes):
+    doc = json.loads(json.dumps(BASE))
+    for path, value in changes.items():
+        *head, last = path.split("__")
+        t = doc
+        for h in head:
+            t = t.setdefault(h, {})
+        if value is KeyError:
+            del t[last]
+        else:
+            t[last] = value
+    return doc
+
+
+@pytest.mark.parametrize("changes,message", [
+    ({"run__duraton": 5.0}, r"f.toml: \[run\] unknown key 'duraton' \(did you mean 'duration'\?\)"),
+    ({"vehical": {}}, r"unknown section or key 'vehical' \(did you mean 'vehicle'\?\)"),
+    ({"run__duration": "90"}, r"\[run.duration\] expected a number, got str '90'"),
+    ({"run__seed": 1.5}, r"\[run.seed\] expected an integer, got float 1.5"),
+    ({"run__noise": 1}, r"\[run.noise\] expected true or false"),
+    ({"run": KeyError}, r"\[run\] missing section"),
+    ({"run__duration": KeyError}, r"\[run.duration\] missing; expected a number in s"),
+    ({"run__duration": -1.0}, r"\[run.duration\] out of range: expected > 0 s, got -1.0"),
+    ({"driver__params__tau_vi": -0.1}, r"\[driver.params.tau_vi\] out of range: expected >= 0 s"),
+    ({"driver__params__q_delt": 1.0}, r"\[driver.params\] unknown key 'q_delt' \(did you mean 'q_delta'\?\)"),
+    ({"driver__task": "piloting"}, r"\[driver.task\] expected one of 'pilot', 'driving', got 'piloting' "
+                                   r"\(did you mean 'pilot'\?\)"),
+    ({"vehicle__interface": "co-sim"}, r"\[vehicle.interface\] expected one of 'cs', 'me'"),
+    ({"run__step": 0.003}, r"\[run.step\] out of range: expected the driver's dt = 0.01 s or an integer"),
+    ({"run__analysis_window": 2.0}, r"\[run.analysis_window\] out of range: expected <= run.duration"),
+    ({"connections__vehicle.u": 3}, r"\[connections.vehicle.u\] expected \"component.output\""),
+    ({"connections__vehicle.u": {"source": "driver.u", "gian": 2}}, r"unknown key 'gian' \(did you mean 'gain'\?\)"),
+    ({"task__target": "multisine"}, r"\[task.target_multisine\] missing"),
+    ({"output__signals": "all"}, r"\[output.signals\] expected a list of strings"),
+])
+def test_bad_scenario_keys(changes, message):
+    with pytest.raises(ScenarioError, match=message):
+        from_dict(_doc(**changes), "f.toml")
+
+
+def test_not_toml_and_missing_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[run\nduration = 1")
+    with pytest.raises(ScenarioError, match=r"bad.toml: not valid TOML"):
+        load(bad)
+    with pytest.raises(ScenarioError, match=r"nope.toml: no such file"):
+        load(tmp_path / "nope.toml")
+
+
+def test_build_errors_name_key():
+    with pytest.raises(ScenarioError, match=r"\[vehicle.fmu\] no such file .*did you mean 'aircraft_pitch'"):
+        build(from_dict(_doc(vehicle__fmu="aircraft_pich.fmu"), ROOT / "x.toml"))
+    with pytest.raises(ScenarioError, match=r"\[vehicle\] vehicle: FMU 'aircraft_pitch' has no variable "
+                                            r"'KK' \(did you mean 'K'\?\)"):
+        build(from_dict(_doc(vehicle__start={"KK": 1.0}), "x.toml"))
+    with pytest.raises(ScenarioError, match=r"\[connections\] vehicle: FMU 'aircraft_pitch' has no variable "
+                                            r"'thetta' \(did you mean 'theta'.*; its variables are: .*theta"):
+        build(from_dict(_doc(**{"connections__driver.theta": "vehicle.thetta"}), "x.toml"))
+    with pytest.raises(ScenarioError, match=r"\[driver.params.omega_nm\] out of range: expected > 0 rad/s"):
+        from_dict(_doc(driver__params__omega_nm=0.0), "x.toml")
+    with pytest.raises(ScenarioError, match=r"\[driver\] .*tau_vi"):  # the model's own check
+        build(from_dict(_doc(driver__params__tau_vi=0.001), "x.toml"))
+    with pytest.raises(ScenarioError, match=r"\[output.signals\] unknown signal 'driver.uu'"):
+        build(from_dict(_doc(output__signals=["driver.uu"]), "x.toml"))
+
+
+def test_docs_page_is_generated_from_schema():
+    assert (ROOT / "docs" / "scenario.md").read_text() == schema_markdown()
+
+
+def test_every_bundled_scenario_validates_and_says_what_it_shows():
+    files = sorted(SCEN.glob("*.toml"))
+    assert {f.stem for f in files} >= {"pitch_tracking", "iso3888_linear", "iso3888_nonlinear",
+                                       "iso3888_low_friction", "lane_keeping_crosswind"}
+    for f in files:
+        assert f.read_text().startswith("# "), f"{f.name} must start with a comment saying what it shows"
+        load(f)
+        assert main(["validate", str(f)]) == 0
+
+
+def test_pitch_scenario_through_master_equals_closed_loop():
+    """The master adds no error: the pitch scenario (noise off) equals simulate_closed_loop."""
+    from fmu_driver.forcing import zaal2009a
+    from fmu_driver.model import simulate_closed_loop
+
+    sc = load(SCEN / "pitch_tracking.toml")
+    assert sc.run["duration"] == 90.0 and sc.run["analysis_window"] == 81.92
+    setup = build(sc, noise=False, progress=False)
+    res = setup.master.run(sc.run["duration"])
+    t = sc.step * np.arange(9000)
+    ft, fd = zaal2009a()
+    ref = simulate_closed_loop(setup.extra["design"], ft.value(t), fd.value(t))
+    assert np.std(ref["x"]) > 0.01
+    np.testing.assert_allclose(res["vehicle.theta"], ref["x"], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(res["driver.u"], ref["u"], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(res["driver.raw/e"], ref["e"], atol=1e-9, rtol=0)
+    s = summarize(setup, res)
+    keep = t >= 90.0 - 81.92
+    assert s["rms_tracking_error_rad"] == pytest.approx(np.sqrt(np.mean(ref["e"][keep] ** 2)), rel=1e-9)
+
+
+def _drive(name: str, **overrides):
+    sc = load(SCEN / f"{name}.toml")
+    setup = build(sc, progress=False, noise=False)
+    res = setup.master.run(sc.run["duration"])
+    return sc, setup, res, summarize(setup, res)
+
+
+def test_lane_change_linear_stays_inside_iso_lanes():
+    sc, setup, res, s = _drive("iso3888_linear")
+    assert sc.vehicle.start["U"] * 3.6 == pytest.approx(80.0)
+    x = res["vehicle.x"]
+    gates = setup.path.gates
+    assert x[-1] > gates[-1].x1  # the whole track was driven
+    assert s["inside_lanes"] and s["min_cone_clearance_m"] > 0.05
+    # the car really changed lane: the path's lateral offset in the middle gate was reached
+    mid = gates[1]
+    inside = (x >= mid.x0) & (x <= mid.x1)
+    assert np.all(np.abs(res["vehicle.y"][inside] - mid.centre) < mid.width / 2)
+
+
+def test_low_friction_degrades_without_nan():
+    _, _, res_dry, dry = _drive("iso3888_nonlinear")
+    _, _, res_ice, ice = _drive("iso3888_low_friction")
+    assert np.all(np.isfinite(res_ice.values))
+    assert dry["inside_lanes"]
+    assert ice["rms_tracking_error_m"] > 5 * dry["rms_tracking_error_m"]
+    assert not ice["inside_lanes"]
+
+
+def test_vaf_definition():
+    ref = np.sin(np.linspace(0, 10, 500))
+    assert vaf(ref, ref) == pytest.approx(100.0)
+    assert vaf(ref, 0.0 * ref) == pytest.approx(0.0)
+    assert vaf(ref, ref + 0.1 * np.cos(np.linspace(0, 10, 500))) == pytest.approx(
+        100 * (1 - np.var(0.1 * np.cos(np.linspace(0, 10, 500))) / np.var(ref)))
