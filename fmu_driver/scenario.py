@@ -362,10 +362,8 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
         raise ScenarioError(sc.file, "driver", str(err)) from None
     driver = DriverComponent("driver", Driver(d, noise=noise), path=path, seed=seed,
                              substeps=int(round(dt / h)))
-    conns = dict(defaults)
-    conns = {k: (v, 1.0, 0.0) for k, v in conns.items()}
-    conns.update(sc.connections)
     components = [forcing, vehicle, *others, driver]
+    conns = _connections(sc, defaults, components, driver)
     connections = [Connection(src, tgt, g, o) for tgt, (src, g, o) in conns.items()]
     record = _record(components, signals if signals is not None else sc.output["signals"], sc)
     info = RunInfo(scenario_file=str(sc.file), title=sc.title or sc.file.stem,
@@ -376,6 +374,36 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
     except FmuDriverError as err:
         raise ScenarioError(sc.file, "connections", str(err)) from None
     return RunSetup(sc, master, info, kind, path, {"design": d})
+
+
+def _has(components, name: str, kind: str) -> bool:
+    comp, _, var = name.partition(".")
+    c = next((c for c in components if c.name == comp), None)
+    if c is None:
+        return False
+    if var in [v.name for v in (c.outputs if kind == "output" else c.inputs)]:
+        return True
+    lookup = getattr(c, "_vars", None)  # an FMU: any variable may be read
+    return kind == "output" and lookup is not None and var in lookup
+
+
+def _connections(sc: Scenario, defaults: dict[str, str], components, driver):
+    """Defaults (kept where both ends exist and the file does not map the input) + the file's."""
+    conns = {t: (s, 1.0, 0.0) for t, s in defaults.items()
+             if t not in sc.connections and _has(components, t, "input") and _has(components, s, "output")}
+    conns.update(sc.connections)
+    vehicle = next(c for c in components if c.name == "vehicle")
+    for v in driver.inputs:
+        if f"driver.{v.name}" not in conns:
+            raise ScenarioError(sc.file, "connections", f"driver input '{v.name}' is not connected; map it, "
+                                f"e.g. \"driver.{v.name}\" = \"vehicle.<output>\"; the vehicle's outputs are: "
+                                f"{', '.join(o.name for o in vehicle.outputs)}")
+    out = f"driver.{driver.control_name}"
+    if not any(src == out for src, _, _ in conns.values()):
+        raise ScenarioError(sc.file, "connections", f"the driver's control {out!r} feeds nothing; map it, "
+                            f"e.g. \"vehicle.<input>\" = \"{out}\"; the vehicle's inputs are: "
+                            f"{', '.join(i.name for i in vehicle.inputs)}")
+    return conns
 
 
 _GROUP = {"percept": "percept", "estimate": "estimate", "control": "control", "cost": "cost",
@@ -484,22 +512,30 @@ def summarize(setup: RunSetup, result) -> dict[str, Any]:
     if not keep.any():
         return out
     u = result[control_name][keep] if control_name in names else None
+    src = {c.target: c.source for c in setup.master.connections}
+
+    def column(driver_input: str):
+        """The recorded signal that feeds ``driver.<driver_input>`` (any FMU's names)."""
+        name = src.get(f"driver.{driver_input}")
+        return result[name][keep] if name in names else None
+
+    e = None
     if setup.kind == "pilot":
-        e = (result["task.f_t"] - result["vehicle.theta"])[keep] \
-            if "task.f_t" in names and "vehicle.theta" in names else None
+        if "driver.raw/e" in names:  # e = f_t - theta as the driver computes it
+            e = result["driver.raw/e"][keep]
+        elif column("f_t") is not None and column("theta") is not None:
+            e = column("f_t") - column("theta")
         unit = "rad"
     else:
-        if "vehicle.x" in names and "vehicle.y" in names:
-            x, y = result["vehicle.x"][keep], result["vehicle.y"][keep]
+        x, y, psi = column("x"), column("y"), column("psi")
+        if x is not None and y is not None:
             e = np.asarray(setup.path.y(x)) - y
             out["max_abs_path_error_m"] = float(np.max(np.abs(e)))
-            if hasattr(setup.path, "footprint_clearance") and "vehicle.psi" in names:
-                clear = setup.path.footprint_clearance(x, y, result["vehicle.psi"][keep],
-                                                       sc.task["vehicle_length"], sc.task["vehicle_width"])
+            if hasattr(setup.path, "footprint_clearance") and psi is not None:
+                clear = setup.path.footprint_clearance(x, y, psi, sc.task["vehicle_length"],
+                                                       sc.task["vehicle_width"])
                 out["min_cone_clearance_m"] = float(np.min(clear))
                 out["inside_lanes"] = bool(np.min(clear) >= 0)
-        else:
-            e = None
         unit = "m"
     if e is not None:
         out[f"rms_tracking_error_{unit}"] = float(np.sqrt(np.mean(e ** 2)))
