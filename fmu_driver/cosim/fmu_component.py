@@ -257,6 +257,13 @@ class FmuComponent:
             self._last = fmi3.fmi3Float64()
             self._refs3 = [ctypes.byref(b) for b in self._b] + [ctypes.byref(self._last)]
         self._component_ptr = fmu.component
+        # the raw ctypes functions (no fmpy per-call wrapper; status checked in get/set/do_step)
+        raw = getattr(fmu, "_functions", {})
+        v = "fmi2" if md.fmiVersion == "2.0" else "fmi3"
+        self._cget = raw.get(f"{v}GetReal" if v == "fmi2" else "fmi3GetFloat64")
+        self._cset = raw.get(f"{v}SetReal" if v == "fmi2" else "fmi3SetFloat64")
+        self._cstep = raw.get("fmi2DoStep") if v == "fmi2" and self.interface == "cs" else None
+        self._v3 = v == "fmi3"
         if self.interface == "me":
             self._me_init(t0)
         self.time = float(t0)
@@ -315,19 +322,39 @@ class FmuComponent:
         if n == 0:
             return
         view[:] = values
+        f = self._cset
+        if f is not None:
+            status = f(self._component_ptr, c_vr, n, c_val, n) if self._v3 else \
+                f(self._component_ptr, c_vr, n, c_val)
+            if status > 1:
+                raise self._error("fmi3SetFloat64 failed" if self._v3 else "fmi2SetReal failed",
+                                  status, self.time)
+            return
         self._call("set", self._set_raw, self._component_ptr, c_vr, n, c_val, t=self.time)
 
     def get(self, names: Sequence[str]) -> np.ndarray:
         """Values of Real variables ``names`` at the current time (one FMI call; a fresh array)."""
         c_vr, c_val, view, n = self._buffer(names, "read")
         if n:
-            self._call("get", self._get_raw, self._component_ptr, c_vr, n, c_val, t=self.time)
+            f = self._cget
+            if f is not None:
+                status = f(self._component_ptr, c_vr, n, c_val, n) if self._v3 else \
+                    f(self._component_ptr, c_vr, n, c_val)
+                if status > 1:
+                    raise self._error("fmi3GetFloat64 failed" if self._v3 else "fmi2GetReal failed",
+                                      status, self.time)
+            else:
+                self._call("get", self._get_raw, self._component_ptr, c_vr, n, c_val, t=self.time)
         return view.copy()
 
     def do_step(self, t: float, h: float) -> None:
         """Advance from ``t`` to ``t + h``; a non-OK status raises :class:`FmuError`."""
         if self.interface == "me":
             self._me_step(t, h)
+        elif self._cstep is not None:
+            status = self._cstep(self._component_ptr, t, h, 1)
+            if status > 1:
+                raise self._error("fmi2DoStep failed", status, t)
         elif self.fmi_version == "2.0":
             self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._component_ptr, t, h, 1, t=t)
         else:

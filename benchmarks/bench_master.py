@@ -1,0 +1,87 @@
+"""Master overhead: the 90 s pitch scenario (h = 0.01 s, rerun off, results file on) vs a bare
+fmpy loop over the same aircraft FMU with a trivial proportional controller, in one run.
+
+Usage: ``python benchmarks/bench_master.py [--repeat N]``. Prints a table (best of N, wall s).
+Targets (issue 4): scenario <= 3x the bare loop and < 1 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import vehicle_fmus
+from fmu_driver.record.results import ResultsSink
+from fmu_driver.scenario import build, load
+
+ROOT = Path(__file__).resolve().parents[1]
+H, DURATION = 0.01, 90.0
+
+
+def bare_fmpy_loop(fmu_path: str) -> float:
+    """fmpy directly: setReal / doStep / getReal per step, u = K (f_t - theta) (one-step delay)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(fmu_path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(fmu_path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier)
+    n = int(round(DURATION / H))
+    f_t = 0.02 * np.sin(0.5 * H * np.arange(n))
+    theta = np.empty(n)
+    t0 = time.perf_counter()
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    u, vr_u, vr_th = 0.0, [vr["u"]], [vr["theta"]]
+    for k in range(n):
+        theta[k] = fmu.getReal(vr_th)[0]
+        fmu.setReal(vr_u, [u])
+        fmu.doStep(k * H, H)
+        u = -0.2 * (f_t[k] - theta[k])
+    wall = time.perf_counter() - t0
+    fmu.terminate()
+    fmu.freeInstance()
+    return wall
+
+
+def scenario_run(out: Path) -> tuple[float, int]:
+    sc = load(ROOT / "scenarios" / "pitch_tracking.toml")
+    setup = build(sc, sinks=[ResultsSink(out / "results.parquet")], progress=False)
+    t0 = time.perf_counter()
+    res = setup.master.run(DURATION)
+    return time.perf_counter() - t0, len(res.names)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    fmu = str(vehicle_fmus.build("aircraft_pitch", "2.0"))
+    bare, scen = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        n_sig = 0
+        for i in range(args.repeat):
+            bare.append(bare_fmpy_loop(fmu))
+            w, n_sig = scenario_run(Path(tmp) / str(i))
+            scen.append(w)
+    b, s = min(bare), min(scen)
+    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    print(f"| case | wall [s] (best of {args.repeat}) | per step [us] | ratio |")
+    print("|---|---|---|---|")
+    print(f"| bare fmpy loop + P controller | {b:.3f} | {b / 9000 * 1e6:.1f} | 1.00 |")
+    print(f"| pitch scenario through Master ({n_sig} signals, results.parquet) | {s:.3f} | "
+          f"{s / 9000 * 1e6:.1f} | {s / b:.2f} |")
+    print(f"targets: ratio <= 3 -> {'met' if s / b <= 3 else 'NOT met'}; wall < 1 s -> "
+          f"{'met' if s < 1 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
