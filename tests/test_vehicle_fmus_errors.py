@@ -94,3 +94,70 @@ def test_bad_step_size(built_fmus, version):
         with pytest.raises(FMICallException):
             s.step(-0.01)
         assert "h > 0" in errors(s.messages)[0]
+
+
+# ------------------------------------------------- many instances and error paths in one process
+# Regression: FmuComponent once routed its per-instance logger thunk through fmpy.logging's
+# proxy, whose target is ONE process-global pointer; fmpy's default callbacks (used by every
+# other FMI 2 FMU in the process) then logged into that component and, once it was garbage
+# collected, into freed memory: SIGSEGV/SIGABRT in a later failing fmi2ExitInitializationMode.
+
+
+def test_fmu_component_leaves_other_instances_logging_alone(built_fmus, capsys):
+    """A live FmuComponent must not receive the messages of an fmpy default-callback instance."""
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy import extract, read_model_description
+
+    from fmu_driver.cosim.fmu_component import FmuComponent
+
+    path = built_fmus("single_track_linear")
+    comp = FmuComponent(path, name="veh")
+    comp.setup(0.0)
+    md = read_model_description(str(path))
+    other = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                      modelIdentifier=md.coSimulation.modelIdentifier)
+    other.instantiate()  # fmpy's default callbacks: printed through the logging proxy
+    other.setupExperiment(startTime=0.0)
+    other.setReal([next(v.valueReference for v in md.modelVariables if v.name == "U")], [-1.0])
+    other.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        other.exitInitializationMode()
+    other.freeInstance()
+    comp.terminate()
+    assert "'U' = -1: expected a value > 0" in capsys.readouterr().out
+    assert not any("'U' = -1" in m for m in comp.log)
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_many_instances_and_failed_initialisations_in_one_process(built_fmus, version):
+    """Instances created, stepped, failed and dropped many times, each error message naming the
+    culprit through its own logger (a dangling logger crashes or misroutes here)."""
+    import gc
+
+    from fmu_driver.cosim.fmu_component import FmuComponent
+    from fmu_driver.errors import FmuError
+    from fmu_driver.linearize.fmu import FmuFile, Instance
+
+    path = built_fmus("single_track_linear", version)
+    with FmuFile(path) as fmu:
+        for i in range(25):
+            ok = FmuComponent(path, name=f"ok{i}")
+            ok.setup(0.0)
+            ok.set(["delta_sw"], np.array([0.01]))
+            ok.do_step(0.0, 0.01)
+            assert np.isfinite(ok.get(["r"])[0])
+            bad = FmuComponent(path, name=f"bad{i}", start_values={"U": -1.0})
+            with pytest.raises(FmuError, match=r"'U' = -1: expected a value > 0"):
+                bad.setup(0.0)
+            bad.terminate()
+            ok.terminate()
+            ok.terminate()  # twice: must not free (and unload) again
+            del ok, bad
+            gc.collect()
+            scribble = [bytearray(256) for _ in range(2000)]  # reuse freed thunk memory
+            with pytest.raises(FmuError, match=r"initialisation failed.*'U' = -1: expected a value > 0"):
+                Instance(fmu, "CS", {"U": -1.0})
+            inst = Instance(fmu, "CS", {"U": 20.0})
+            inst.close()
+            inst.close()
+            del scribble

@@ -222,12 +222,13 @@ class FmuComponent:
             callbacks.logger = fmi2.fmi2CallbackLoggerTYPE(self._logger2)
             callbacks.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
             callbacks.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
-            try:
-                from fmpy.logging import addLoggerProxy
-
-                addLoggerProxy(ctypes.byref(callbacks))
-            except Exception:  # pragma: no cover - proxy missing on exotic platforms
-                pass
+            # No fmpy.logging.addLoggerProxy here: that proxy keeps ONE process-global target
+            # (a static in logging.so), so routing a per-instance thunk through it makes every
+            # FMI 2 FMU in the process (fmpy's default callbacks included) log into this
+            # component, and into freed memory once this thunk is garbage collected (the
+            # SIGSEGV/SIGABRT in a later fmi2ExitInitializationMode). The thunk is called
+            # directly instead and lives as long as the instance (self._callbacks); printf
+            # arguments of foreign FMUs stay unformatted, the bundled FMUs pre-format.
             self._callbacks = callbacks
             if self.interface == "cs":
                 kwargs["modelIdentifier"] = md.coSimulation.modelIdentifier

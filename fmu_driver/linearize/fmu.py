@@ -13,6 +13,7 @@ import ctypes
 import difflib
 import shutil
 import tempfile
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -151,7 +152,8 @@ class Instance:
     """One instantiated and initialised FMU (``kind`` is ``"ME"`` or ``"CS"``).
 
     After construction the instance is at t = 0 with ``at`` applied, in continuous-time mode
-    (ME) or step mode (CS).
+    (ME) or step mode (CS). The FMU's log messages go to :attr:`log` (the last ones are
+    appended to error messages). If construction fails the instance is freed again.
     """
 
     def __init__(self, fmu: FmuFile, kind: str, at: Mapping[str, float] | None = None,
@@ -160,17 +162,21 @@ class Instance:
         from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         self.fmu, self.kind, self.v3 = fmu, kind, fmu.version == 3
+        self.f = None
+        self.log: deque[str] = deque(maxlen=20)
         itf = fmu.interface(kind)
         if itf is None:
             raise FmuError(f"{fmu.path.name}: has no {'Model Exchange' if kind == 'ME' else 'Co-Simulation'} interface")
         cls = {(2, "ME"): FMU2Model, (2, "CS"): FMU2Slave, (3, "ME"): FMU3Model, (3, "CS"): FMU3Slave}[(fmu.version, kind)]
         token = fmu.md.instantiationToken if self.v3 else fmu.md.guid
         refs, vals = fmu.settable(at or {})
-        self._call = "instantiate"
+        self._call = "loading the FMU"
         try:
-            self.f = cls(guid=token, unzipDirectory=fmu.unzipdir, modelIdentifier=itf.modelIdentifier,
-                         instanceName=instance_name)
-            self.f.instantiate()
+            f = cls(guid=token, unzipDirectory=fmu.unzipdir, modelIdentifier=itf.modelIdentifier,
+                    instanceName=instance_name)
+            self.f = f
+            self._call = "instantiate"
+            self._instantiate(f)
             if not self.v3:
                 self._call = "setupExperiment"
                 self.f.setupExperiment(startTime=0.0)
@@ -186,11 +192,40 @@ class Instance:
                 self.nx = len(fmu.md.derivatives)
                 self._x = (ctypes.c_double * self.nx)()
                 self._dx = (ctypes.c_double * self.nx)()
-        except FmuError:
-            raise
         except Exception as err:
+            self._free(terminate=False)  # FMI 2.0/3.0 state machines: after an error only free (or reset)
+            if isinstance(err, FmuError):
+                raise
             raise FmuError(f"{fmu.path.name}: {self._call} failed at operating point "
-                           f"{dict(at or {})}: {err}") from None
+                           f"{dict(at or {})}: {err}{self._log_tail()}") from None
+
+    def _instantiate(self, f) -> None:
+        """Instantiate with a logger of our own, called directly by the FMU.
+
+        Not fmpy's default callbacks: those go through ``fmpy.logging``'s proxy, whose single
+        process-global target any other fmpy user may have pointed at a since freed thunk.
+        The ctypes thunk is kept on ``self`` (FMI 2) or by fmpy on ``f`` (FMI 3) for the
+        instance's lifetime.
+        """
+        if self.v3:
+            f.instantiate(logMessage=lambda env, status, category, message: self._on_log(status, message))
+            return
+        from fmpy import fmi2
+
+        cbs = fmi2.fmi2CallbackFunctions()
+        cbs.logger = fmi2.fmi2CallbackLoggerTYPE(
+            lambda env, name, status, category, message: self._on_log(status, message))
+        cbs.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        cbs.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        self._callbacks = cbs
+        f.instantiate(callbacks=cbs)
+
+    def _on_log(self, status: int, message: bytes | None) -> None:
+        text = (message or b"").decode("utf-8", "replace")
+        self.log.append(" ".join(text.split()))
+
+    def _log_tail(self) -> str:
+        return f"; FMU log: {' | '.join(list(self.log)[-3:])}" if self.log else ""
 
     def _event_iteration(self) -> None:
         if self.v3:
@@ -204,7 +239,7 @@ class Instance:
         try:
             return fn(*args)
         except Exception as err:
-            raise FmuError(f"{self.fmu.path.name}: {what} failed: {err}") from None
+            raise FmuError(f"{self.fmu.path.name}: {what} failed: {err}{self._log_tail()}") from None
 
     # -- values --------------------------------------------------------------------------
     def get(self, refs: Sequence[int]) -> np.ndarray:
@@ -243,9 +278,25 @@ class Instance:
         return np.asarray(self._guard("getDirectionalDerivative", self.f.getDirectionalDerivative,
                                       list(unknowns), list(knowns), list(seed)), dtype=float)
 
-    def close(self) -> None:
-        for call in ("terminate", "freeInstance"):
+    def _free(self, terminate: bool) -> None:
+        """Terminate (if asked) and free the instance once; fmpy's ``freeInstance`` also
+        unloads the library, so a second call would drop another instance's reference."""
+        f, self.f = self.f, None
+        if f is None:
+            return
+        if not f.component:  # instantiation failed: only the library to unload
+            f.freeLibrary()
+            return
+        if terminate:
             try:
-                getattr(self.f, call)()
+                f.terminate()
             except Exception:
                 pass
+        try:
+            f.freeInstance()
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        """Terminate and free the instance (safe to call twice)."""
+        self._free(terminate=True)
