@@ -173,3 +173,19 @@ def test_driving_task_steers_towards_a_path_offset():
     e = y[:, 1]
     assert abs(e[-1]) < 1e-3                     # path reached (integrating plant, no steady error)
     assert y[:, 2].max() < 1.2                   # little overshoot of the 1 m offset
+
+
+def test_block_internals_equal_the_per_step_internals():
+    d = design(pilot_task(), PILOT, DT)
+    a, b = Driver(d, noise=True, seed=3), Driver(d, noise=True, seed=3, keep_history=True)
+    raw = np.random.default_rng(2).standard_normal((1500, 2)) * 0.01
+    per_step, blocks = [], []
+    for k, r in enumerate(raw):
+        a.step(r)
+        per_step.append(a.internals())
+        b.step(r)
+        if k in (699, 1499):
+            blocks.append(b.take_internals())
+    assert [len(x) for x in blocks] == [700, 800]
+    np.testing.assert_allclose(np.vstack(blocks), np.array(per_step), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(b.internals(), per_step[-1], rtol=1e-12, atol=1e-15)

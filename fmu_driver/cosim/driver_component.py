@@ -15,8 +15,8 @@ steering wheel] for the driver). Its value at ``t_k`` is ``Driver.output``, comp
 previous ``do_step`` (the driver's delays are at least one step), so the master's loop has no
 algebraic loop.
 
-Diagnostics (read by the master after ``do_step(t_k)`` and stamped ``t_k``): the raw channels
-(``raw/<channel>``), the driver's internals (``percept/sensed|delayed|noisy/<channel>``,
+Diagnostics (taken by the master in blocks, one row per communication step, stamped ``t_k``):
+the raw channels (``raw/<channel>``), the driver's internals (``percept/sensed|delayed|noisy/<channel>``,
 ``estimate/<signal>``, ``control/command`` (LQR, before the arms), ``control/output``) and the two
 running cost terms of Eq. (1): ``cost/error`` = (target - output)^2 and
 ``cost/effort`` = q_delta * command^2.
@@ -87,18 +87,19 @@ class DriverComponent:
         self.outputs = [Variable(self.control_name, "rad")]
         self.parameters = [Variable(k) for k in ds.params.as_dict()]
         self.raw_names = raw
-        diag = [f"raw/{c}" for c in raw] + list(driver.internal_names) + ["cost/error", "cost/effort"]
+        diag = list(driver.internal_names) + ["cost/error", "cost/effort"]
         self.diagnostics = [Variable(n, self._unit(n)) for n in diag]
         self._diag_index = {n: i for i, n in enumerate(diag)}
         self._command_row = list(driver.internal_names).index("control/command")
+        self._error_row = list(driver.internal_names).index(f"raw/{raw[0]}")
         self._q_delta = float(ds.params.q_delta)
         self._raw = np.zeros(len(raw))
         self._u = np.zeros(1)
         self._in = np.zeros(len(names))
-        self._diag = np.zeros(len(diag))
         self._sel: dict[tuple[str, ...], np.ndarray] = {}
         self._dsel: dict[tuple[str, ...], np.ndarray] = {}
-        self._want_diag = True
+        driver.keep_history = True
+        self._held: list[int] = []   # per communication step since the last take: driver steps so far
 
     def _unit(self, name: str) -> str:
         ch = name.rsplit("/", 1)[-1]
@@ -116,6 +117,10 @@ class DriverComponent:
         self._u[0] = self.driver.output
         self._in[:] = 0.0
         self._count = 0
+        self._held = []
+        self._h_ok = None
+        self._steps = self._taken = 0
+        self._last_internals = np.zeros((1, len(self.driver.internal_names)))
 
     def set(self, names: Sequence[str], values: np.ndarray) -> None:
         sel = self._sel.get(names)
@@ -130,7 +135,7 @@ class DriverComponent:
 
     def get(self, names: Sequence[str]) -> np.ndarray:
         if len(names) == 1:
-            return self._u.copy()
+            return self._u          # the master copies it into its output row
         if len(names) == 0:
             return np.zeros(0)
         raise FmuError(f"{self.name}: the only output is {self.control_name!r}, asked {list(names)}")
@@ -152,27 +157,26 @@ class DriverComponent:
         return raw
 
     def do_step(self, t: float, h: float) -> None:
-        if abs(h - self.h) > 1e-12 * self.h:
-            raise FmuError(f"{self.name}: stepped with h = {h} s, but the driver runs at "
-                           f"dt / substeps = {self.h} s")
-        count, self._count = self._count, self._count + 1
-        if count % self.substeps:
-            return  # hold the output (and the diagnostics) between driver steps
-        raw = self._raw_channels()
-        self._u[0] = self.driver.step(raw)
-        if self._want_diag:
-            nr = raw.size
-            d = self._diag
-            d[:nr] = raw
-            internals = self.driver.internals()
-            d[nr:nr + internals.size] = internals
-            err = raw[0]  # pilot: e = f_t - theta; driving: e_0 = path - y at the vehicle
-            d[-2] = err * err
-            cmd = internals[self._command_row]
-            d[-1] = self._q_delta * cmd * cmd
+        if h != self._h_ok:
+            if abs(h - self.h) > 1e-12 * self.h:
+                raise FmuError(f"{self.name}: stepped with h = {h} s, but the driver runs at "
+                               f"dt / substeps = {self.h} s")
+            self._h_ok = h
+        if self._count == 0:
+            self._u[0] = self.driver.step(self._raw_channels())
+            self._steps += 1
+        self._count = (self._count + 1) % self.substeps
+        # between driver steps the output and the diagnostics are held
+        self._held.append(self._steps)
 
-    def get_diagnostics(self, names: Sequence[str]) -> np.ndarray:
-        """Values of ``diagnostics`` ``names`` computed by the last ``do_step``."""
+    def take_diagnostics(self, names: Sequence[str]) -> np.ndarray:
+        """Diagnostics ``names`` for every communication step since the last call, one row each.
+
+        The driver keeps its state and inputs per step; the internals of the whole block come
+        from one matrix product (``Driver.take_internals``), the Eq. (1) cost terms
+        ``cost/error = e^2`` (pilot ``e = f_t - theta``; driving ``e_0``, the path offset at the
+        vehicle) and ``cost/effort = q_delta * command^2`` from its columns.
+        """
         sel = self._dsel.get(names)
         if sel is None:
             try:
@@ -180,7 +184,16 @@ class DriverComponent:
             except KeyError as err:
                 raise FmuError(f"{self.name}: no diagnostic {err.args[0]!r}") from None
             self._dsel[tuple(names)] = sel
-        return self._diag.take(sel)
+        # row 0: the last driver step of the previous block (held over a block boundary)
+        rows = np.vstack([self._last_internals, self.driver.take_internals()])
+        held = np.asarray(self._held, dtype=np.intp) - self._taken
+        rows, self._last_internals = rows[held], rows[-1:]
+        self._taken = self._steps
+        self._held = []
+        err = rows[:, self._error_row]
+        cmd = rows[:, self._command_row]
+        full = np.column_stack([rows, err * err, self._q_delta * cmd * cmd])
+        return full[:, sel]
 
     def terminate(self) -> None:
         """Nothing to release."""

@@ -11,8 +11,10 @@ Surveys 51(3), 2018, Sec. 3.2):
 5. **inputs** ``set`` on every component that has connected inputs;
 6. **do_step(t_k, h)** on every component, in component order;
 7. **diagnostics**: components with a ``diagnostics`` list (e.g. the driver's percepts and
-   estimates, which depend on the inputs of ``t_k``) are read with ``get_diagnostics(names)``
-   and recorded in the same row ``t_k``; diagnostics are logged, never exchanged.
+   estimates, which depend on the inputs of ``t_k``) keep them per step; the master takes them
+   in blocks with ``take_diagnostics(names)`` (one row per step since the last call) just
+   before each block goes to the sinks, into the rows ``t_k`` they belong to; diagnostics are
+   logged, never exchanged.
    Sinks receive complete rows in blocks of ``chunk`` rows: exchanged outputs first, then
    diagnostics grouped per component.
 
@@ -289,8 +291,6 @@ class Master:
                     c.set(names, u)
                 for c in comps:
                     c.do_step(t, h)
-                for c, names, a, b in diag_slices:
-                    row[a:b] = c.get_diagnostics(names)
                 n_rec = k + 1
                 if n_rec - written >= chunk:
                     self._write(opened, steps, times, rec, written, n_rec)
@@ -321,6 +321,9 @@ class Master:
         return getattr(self, "_partial", None)
 
     def _write(self, sinks, steps, times, rec, a, b) -> None:
+        for c, names, ca, cb in self._diag_slices:
+            block = c.take_diagnostics(names)
+            rec[a:b, ca:cb] = block[: b - a]     # a failing step may have stepped some components
         if b > a:
             for s in sinks:
                 s.write(steps[a:b], times[a:b], rec[a:b])

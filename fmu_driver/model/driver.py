@@ -145,6 +145,8 @@ def driver_system(ds: DriverDesign) -> DriverSystem:
         rows_in.append(rin)
 
     for i, c in enumerate(chans):
+        add(f"raw/{c.name}", np.zeros(lay.n), raw(i))
+    for i, c in enumerate(chans):
         add(f"percept/sensed/{c.name}", S_z[i], S_in[i])
         add(f"percept/delayed/{c.name}", Y_z[i], np.zeros(n_in))
         add(f"percept/noisy/{c.name}", Y_z[i], V_in[i])
@@ -169,20 +171,26 @@ class Driver:
     ----------
     design : from :func:`fmu_driver.model.design`.
     noise : add measurement and motor noise (seeded by ``reset``); off for deterministic runs.
+    keep_history : keep every step's state and inputs until :meth:`take_internals` (for logging).
     """
 
     BLOCK = 1024
     SPARSE_ABOVE = 400
 
-    def __init__(self, design: DriverDesign, noise: bool = True, seed: int | None = 0):
+    def __init__(self, design: DriverDesign, noise: bool = True, seed: int | None = 0,
+                 keep_history: bool = False):
         self.design = design
+        self.keep_history = bool(keep_history)
         self.system = driver_system(design)
         self.noise = bool(noise)
         s = self.system
         self._std = np.concatenate([design.meas_std, design.proc_std[:1]])
+        # one product per step gives the next state and, in its last row, the next output
         FG = np.hstack([s.F, s.G])
+        FG = np.vstack([FG, s.c_u @ FG])
         # the delay registers of a preview task make F large and very sparse
         self._FG = scipy.sparse.csr_matrix(FG) if FG.shape[0] > self.SPARSE_ABOVE else FG
+        self._I = np.hstack([s.I_z, s.I_in])
         self.reset(seed)
 
     @property
@@ -194,17 +202,20 @@ class Driver:
         return self.system.internal_names
 
     def reset(self, seed: int | None = 0) -> None:
-        """Zero state (the driver at rest) and restart the noise generator from ``seed``."""
+        """Zero state (the driver at rest), restart the noise from ``seed``, clear the history."""
         s = self.system
         self._zin = np.zeros(s.n + s.G.shape[1])
+        self._u = 0.0
         self._rng = np.random.default_rng(seed)
         self._noise = np.zeros((0, len(self._std)))
         self._k = 0
+        self._hist = np.zeros((self.BLOCK, self._zin.size))
+        self._rows = 0
 
     @property
     def output(self) -> float:
         """The control held over the current step (after the neuromuscular filter)."""
-        return float(self.system.c_u @ self._zin[: self.system.n])
+        return self._u
 
     def _next_noise(self) -> np.ndarray:
         if self._k >= len(self._noise):
@@ -222,11 +233,29 @@ class Driver:
         zin[n:n + nr] = raw
         if self.noise:
             zin[n + nr:] = self._next_noise()
-        self._last = zin.copy()
-        zin[:n] = self._FG @ zin
-        return float(s.c_u @ zin[:n])
+        if not self.keep_history:
+            self._rows = 0
+        elif self._rows == len(self._hist):
+            self._hist = np.vstack([self._hist, np.zeros_like(self._hist)])
+        self._hist[self._rows] = zin
+        self._rows += 1
+        nxt = self._FG @ zin
+        zin[:n] = nxt[:n]
+        self._u = float(nxt[n])
+        return self._u
 
     def internals(self) -> np.ndarray:
         """Values of ``internal_names`` at the last step (before it advanced the state)."""
-        s, last = self.system, self._last
-        return s.I_z @ last[: s.n] + s.I_in @ last[s.n:]
+        return self._I @ self._hist[max(self._rows - 1, 0)]
+
+    def take_internals(self) -> np.ndarray:
+        """Internals of every step since the last call, ``(steps, len(internal_names))``; clears them.
+
+        One matrix product for a block of steps: how a recording run logs the driver's insides
+        without paying a product per step.
+        """
+        out = self._hist[: self._rows] @ self._I.T
+        if self._rows:
+            self._hist[0] = self._hist[self._rows - 1]     # internals() still sees the last step
+        self._rows = 0
+        return out
