@@ -74,12 +74,27 @@ def synthetic_scenario(
     return run
 
 
+def pitch_scenario(path: Path | None = None) -> RunScenario:
+    """The bundled 90 s pitch-tracking scenario through the master (h = 0.01 s, noise on)."""
+    from fmu_driver.scenario import build, load
+
+    sc = load(path or Path(__file__).resolve().parents[1] / "scenarios" / "pitch_tracking.toml")
+
+    def run(sinks: Sequence[Sink]) -> float:
+        setup = build(sc, sinks=list(sinks), progress=False)
+        setup.master.run(sc.run["duration"])
+        return sc.run["duration"]
+
+    run.n_steps = int(round(sc.run["duration"] / sc.step))  # type: ignore[attr-defined]
+    return run
+
+
 def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, repeats: int = 5) -> list[dict]:
     """Time ``run_scenario`` without sinks, with the rerun file sink, with the results file, with both."""
     configs: dict[str, Callable[[Path], list[Sink]]] = {
         "no sink": lambda d: [],
         "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
-        "rerun file, async": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps, sync_chunks=False)],
+        "rerun file, sync every chunk": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps, sync_every=0)],
         "results file": lambda d: [ResultsSink(d / "results.parquet")],
         "rerun + results": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps), ResultsSink(d / "results.parquet")],
     }
@@ -117,8 +132,14 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--chunk-steps", type=int, default=1000)
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--top-view", action="store_true", help="a driving task: pose and trajectory in /top")
+    p.add_argument("--synthetic", action="store_true",
+                   help="a synthetic LTI run instead of the 90 s pitch-tracking scenario (the default)")
     args = p.parse_args(argv)
-    run = synthetic_scenario(args.steps, args.signals, top_view=args.top_view)
+    if args.synthetic:
+        run = synthetic_scenario(args.steps, args.signals, top_view=args.top_view)
+    else:
+        run = pitch_scenario()
+        args.steps, args.signals = run.n_steps, "pitch scenario"
     rows = compare(run, args.steps, args.chunk_steps, args.repeats)
     print(f"# {args.steps} steps x {args.signals} signals, dt = 0.01 s, rerun chunk_steps = {args.chunk_steps}, "
           f"top view {'on' if args.top_view else 'off'}, "

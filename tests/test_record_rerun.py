@@ -235,7 +235,7 @@ def test_hard_crash_keeps_the_chunks_already_sent(tmp_path):
         f"""
         import os, numpy as np
         from fmu_driver.record import RerunSink, RunInfo, Signal
-        sink = RerunSink({str(path)!r}, chunk_steps=10)
+        sink = RerunSink({str(path)!r}, chunk_steps=10, sync_every=0)
         sink.open(RunInfo(), [Signal("/vehicle/theta", "rad")])
         for k in range(3):
             st = np.arange(10 * k, 10 * k + 10)

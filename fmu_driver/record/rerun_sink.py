@@ -19,7 +19,9 @@ line on the ``fmu_driver.record`` logger; the run and the file sink go on.
 from __future__ import annotations
 
 import logging
+import math
 import os
+import time as _time
 import socket
 import uuid
 from dataclasses import dataclass
@@ -56,11 +58,12 @@ class RerunSink:
         Port of the spawned viewer's gRPC server.
     probe_timeout
         Seconds to wait for a viewer's TCP port before giving up on it.
-    sync_chunks
-        Wait after every chunk until it is written: a process killed later (e.g. by a
-        crashing FMU) loses at most the rows still buffered. ``False``: the writer thread
-        catches up in the background (faster on a busy machine; a hard crash may also lose
-        the last chunks sent).
+    sync_every
+        Wall-clock seconds between chunks that are waited for until written: a process
+        killed later (e.g. by a crashing FMU) loses at most the rows of the last
+        ``sync_every`` seconds. ``0``: wait after every chunk (safest, about 7 us/step
+        slower here); other chunks are written by the writer thread in the background.
+        Handled failures and Ctrl-C close the sink, which writes everything.
     """
 
     def __init__(
@@ -72,7 +75,7 @@ class RerunSink:
         chunk_steps: int = 1000,
         spawn_port: int = 9876,
         probe_timeout: float = 1.0,
-        sync_chunks: bool = True,
+        sync_every: float = 1.0,
     ) -> None:
         if spawn and connect_url:
             raise ValueError("RerunSink: give spawn=True or connect_url, not both")
@@ -84,7 +87,8 @@ class RerunSink:
         self.chunk_steps = int(chunk_steps)
         self.spawn_port = int(spawn_port)
         self.probe_timeout = float(probe_timeout)
-        self.sync_chunks = bool(sync_chunks)
+        self.sync_every = float(sync_every)
+        self._synced_at = -math.inf
         self.viewer_url: str | None = None
         self._rec: rr.RecordingStream | None = None
         self._signals: list[Signal] = []
@@ -184,7 +188,11 @@ class RerunSink:
         if self._pose_idx is not None:
             self._send_pose(step, time, values)
         self._last = (int(step[-1]), float(time[-1]))
-        self._flush(wait=self.sync_chunks)
+        now = _time.monotonic()
+        wait = now - self._synced_at >= self.sync_every
+        self._flush(wait=wait)
+        if wait:
+            self._synced_at = now
 
     def _flush(self, *, wait: bool = True) -> None:
         """Push the sent chunks on to the file (and viewer); ``wait``: until they are written."""
