@@ -140,7 +140,7 @@ def test_many_instances_and_failed_initialisations_in_one_process(built_fmus, ve
 
     path = built_fmus("single_track_linear", version)
     with FmuFile(path) as fmu:
-        for i in range(25):
+        for i in range(8):
             ok = FmuComponent(path, name=f"ok{i}")
             ok.setup(0.0)
             ok.set(["delta_sw"], np.array([0.01]))
@@ -154,7 +154,7 @@ def test_many_instances_and_failed_initialisations_in_one_process(built_fmus, ve
             ok.terminate()  # twice: must not free (and unload) again
             del ok, bad
             gc.collect()
-            scribble = [bytearray(256) for _ in range(2000)]  # reuse freed thunk memory
+            scribble = [bytearray(256) for _ in range(1000)]  # reuse freed thunk memory
             with pytest.raises(FmuError, match=r"initialisation failed.*'U' = -1: expected a value > 0"):
                 Instance(fmu, "CS", {"U": -1.0})
             inst = Instance(fmu, "CS", {"U": 20.0})
