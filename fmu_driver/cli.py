@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except FmuDriverError as err:
+    except (FmuDriverError, OSError) as err:
         print(f"fmu-driver {args.command}: error: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

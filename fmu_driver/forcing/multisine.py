@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
+from fmu_driver.datasets import data_dir, data_file
 from fmu_driver.errors import DataError, ModelError, ScenarioError
 
 #: Shared data directory; override with the environment variable ``FMU_DRIVER_DATA``.
-DATA_DIR = Path(os.environ.get("FMU_DRIVER_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
+DATA_DIR = data_dir()
 
 #: Units an amplitude may be given in, with the factor to SI.  Only degrees are converted;
 #: the others name the SI unit the amplitude already has.
@@ -202,7 +203,7 @@ def zaal2009a(
     -------
     (target, disturbance) : tuple of Multisine
     """
-    p = Path(path) if path is not None else DATA_DIR / "zaal2009a.json"
+    p = Path(path) if path is not None else data_file("zaal2009a.json")
     try:
         doc = json.loads(p.read_text())
     except OSError as err:

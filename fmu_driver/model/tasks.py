@@ -25,6 +25,7 @@ from typing import Sequence
 import control
 import numpy as np
 
+from ..datasets import data_file
 from ..errors import ModelError
 from . import sensory
 from .lti import h2_norm, relative_degree, strictly_proper, zoh, zoh_matrices
@@ -34,8 +35,6 @@ from .plant import Block, Combo, shift_register
 OMEGA_C = 40.0
 """Corner frequency [rad/s] of the fast poles that make forcing shaping filters strictly
 proper (about twice the highest excited frequency of the Zaal et al. multisines, 17.6 rad/s)."""
-
-ZAAL_JSON = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "zaal2009a.json"
 
 
 @dataclass(frozen=True)
@@ -194,7 +193,7 @@ class PilotTask(_Task):
         Section 3.1: the RMS of white noise through the shaping filter equals the RMS of
         the multisine (tables scaled by ``target_scale``, ``disturbance_scale``; deg -> rad).
         """
-        data = json.loads(Path(json_path or ZAAL_JSON).read_text())
+        data = json.loads(Path(json_path or data_file("zaal2009a.json")).read_text())
         ce = data["controlled_element"]
         Ha = control.tf(ce["num"], ce["den"])
         Hf = control.tf([0.1, 1.0], [0.8, 1.0])
