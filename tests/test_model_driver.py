@@ -189,3 +189,19 @@ def test_block_internals_equal_the_per_step_internals():
     assert [len(x) for x in blocks] == [700, 800]
     np.testing.assert_allclose(np.vstack(blocks), np.array(per_step), rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(b.internals(), per_step[-1], rtol=1e-12, atol=1e-15)
+
+
+def test_shaped_closed_loop_is_the_forcing_filter_in_front():
+    """Inputs w_t, w_d: the loop from f_t, f_d times the ZOH shaping filter (scipy, independently)."""
+    task = pilot_task()
+    d = design(task, PILOT, DT)
+    shaped = closed_loop(d, shaped=True)
+    for name, white, tf in (("f_t", "w_t", task.ft_shaping), ("f_d", "w_d", task.fd_shaping)):
+        ss = scipy.signal.tf2ss(tf.num[0][0], tf.den[0][0])
+        Ad, Bd, Cd, Dd, _ = scipy.signal.cont2discrete(ss, DT, method="zoh")
+        for w in (0.4, 3.0):
+            z = np.exp(1j * w * DT)
+            Hs = (Cd @ np.linalg.solve(z * np.eye(len(Ad)) - Ad, Bd) + Dd)[0, 0]
+            H = frequency_response(d, [w], inputs=(name,), outputs=("u",))[0, 0, 0]
+            sub = shaped[shaped.output_labels.index("u"), shaped.input_labels.index(white)]
+            assert complex(sub(z)) == pytest.approx(H * Hs, rel=1e-8)

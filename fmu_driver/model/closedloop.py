@@ -15,6 +15,7 @@ import scipy.signal
 
 from .driver import driver_system
 from .lqg import DriverDesign
+from .lti import zoh
 from .plant import assemble
 
 
@@ -55,10 +56,25 @@ def closed_loop_matrices(ds: DriverDesign):
     return A, B, C, D, inputs, outputs
 
 
-def closed_loop(ds: DriverDesign) -> control.StateSpace:
-    """The closed loop as a discrete ``control.StateSpace`` with named inputs and outputs."""
+def closed_loop(ds: DriverDesign, shaped: bool = False) -> control.StateSpace:
+    """The closed loop as a discrete ``control.StateSpace`` with named inputs and outputs.
+
+    ``shaped=True`` puts the task's forcing shaping filters (ZOH, as in the internal plant) in
+    front, so the inputs are the white noises ``w_t``, ``w_d`` of Figure 2 (intensities
+    ``W_t``, ``W_d``) instead of the sampled forcing functions: the model's own statistics.
+    """
     A, B, C, D, ins, outs = closed_loop_matrices(ds)
-    return control.ss(A, B, C, D, ds.dt, inputs=ins, outputs=outs)
+    sys = control.ss(A, B, C, D, ds.dt, inputs=ins, outputs=outs)
+    if not shaped:
+        return sys
+    task = ds.task
+    shapes = []
+    for name, tf, white in (("f_t", task.ft_shaping, "w_t"), ("f_d", task.fd_shaping, "w_d")):
+        Ad, Bd, Cd, Dd = zoh(tf, ds.dt)
+        shapes.append(control.ss(Ad, Bd, Cd, Dd, ds.dt, inputs=[white], outputs=[name]))
+    noise = [i for i in ins if i not in ("f_t", "f_d")]
+    return control.interconnect([sys, *shapes], inplist=["w_t", "w_d", *noise], outlist=outs,
+                                inputs=["w_t", "w_d", *noise], outputs=outs)
 
 
 def simulate_closed_loop(ds: DriverDesign, f_t, f_d) -> dict[str, np.ndarray]:
