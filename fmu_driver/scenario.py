@@ -103,9 +103,12 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
         if not isinstance(table, dict):
             raise ScenarioError(file, f"fmus.{name}", "expected a table")
         fmus.append(fmu_spec(name, f"fmus.{name}", table))
-    driver = check_table(file, "driver", doc["driver"], SCHEMA["driver"])
+    raw_driver = _model_file_shorthand(file, doc["driver"])
+    driver = check_table(file, "driver", raw_driver, SCHEMA["driver"])
     driver["params"] = sub("driver", doc["driver"], "params")
-    driver["vehicle"] = sub("driver", doc["driver"], "vehicle") if driver["vehicle"] else {}
+    # only the keys given: omitted ones come from [vehicle.start], then SingleTrack's defaults
+    given = driver["vehicle"]
+    driver["vehicle"] = {k: v for k, v in sub("driver", doc["driver"], "vehicle").items() if k in given}
     driver["plant"] = sub("driver", doc["driver"], "plant") if driver["plant"] else {}
     if driver["plant"] and (not driver["plant"]["num"] or not driver["plant"]["den"]):
         raise ScenarioError(file, "driver.plant", "expected both num and den (non-empty lists)")
@@ -167,6 +170,17 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
     return Scenario(file, top.get("title", ""), vehicle, fmus, driver, task, connections, run, output)
 
 
+def _model_file_shorthand(file: Path, table: dict) -> dict:
+    """``internal_model = "m.json"`` is short for ``internal_model = "file"``, ``model_file = "m.json"``."""
+    im = table.get("internal_model")
+    if not (isinstance(im, str) and im.lower().endswith(".json")):
+        return table
+    if table.get("model_file"):
+        raise ScenarioError(file, "driver.model_file", f"given twice: internal_model = {im!r} names "
+                            "the model file already; keep one")
+    return {**table, "internal_model": "file", "model_file": im}
+
+
 # ----------------------------------------------------------------------------- building
 @dataclass
 class RunSetup:
@@ -220,22 +234,63 @@ def _pilot_plant(sc: Scenario, vehicle):
     return control.tf([p["K"], p["K"] * p["z"]], [1.0, p["a1"], p["a0"], 0.0])
 
 
-def _linear_internal(sc: Scenario, vehicle_path: str, inputs, outputs):
-    """The driver's internal vehicle model for ``linearize`` / ``file`` (a control.StateSpace)."""
+def _linear_internal(sc: Scenario, vehicle, conns: dict[str, tuple[str, float, float]],
+                     inputs: list[str], outputs: list[str], disturbance: dict[str, str]):
+    """The driver's internal vehicle model for ``linearize`` / ``file``, in the driver's signals.
+
+    ``inputs`` (control first, then disturbances) and ``outputs`` are the driver's names; the
+    FMU variables carrying them and their gains come from the merged connections ``conns``. A
+    disturbance input fed by no connection falls back to ``disturbance[name]`` (the bundled
+    FMUs' input, when the FMU has it), else the driver's model has it act on nothing.
+    Returns a :class:`fmu_driver.linearize.LinearModel` with the driver's names, in order.
+    """
+    from .linearize import LinearModel, linearize
+    from .linearize.internal import Port, driver_model
+
     mode = sc.driver["internal_model"]
+    key = "driver.internal_model" if mode == "linearize" else "driver.model_file"
+    vin = {i.name for i in vehicle.inputs}
+    in_ports = []
+    for k, name in enumerate(inputs):
+        src = f"driver.{name}" if k == 0 else None
+        fed = [(t.split(".", 1)[1], g) for t, (s, g, _) in conns.items() if t.startswith("vehicle.")
+               and (s == src or (src is None and s.startswith("task.") and s.split(".", 1)[1] == name))]
+        if len(fed) > 1:
+            raise ScenarioError(sc.file, "connections", f"{mode}: the driver's {name!r} drives several vehicle "
+                                f"inputs ({', '.join(f for f, _ in fed)}); its internal model needs one")
+        if not fed and k == 0:
+            raise ScenarioError(sc.file, "connections", f"{mode}: the driver's control 'driver.{name}' feeds "
+                                f"no vehicle input; map it, e.g. \"vehicle.<input>\" = \"driver.{name}\"; the "
+                                f"vehicle's inputs are: {', '.join(sorted(vin))}")
+        if not fed and disturbance.get(name) in vin:
+            fed = [(disturbance[name], 1.0)]
+        in_ports.append(Port(name, *fed[0]) if fed else Port(name, None))
+    out_ports = []
+    for name in outputs:
+        src, g, _ = conns.get(f"driver.{name}", ("", 1.0, 0.0))
+        comp, _, var = src.partition(".")
+        if comp != "vehicle":
+            raise ScenarioError(sc.file, "connections", f"{mode}: the driver's {name!r} must come from the "
+                                f"vehicle for its internal model, got {src or 'nothing'!r}; map it, e.g. "
+                                f"\"driver.{name}\" = \"vehicle.<output>\"")
+        out_ports.append(Port(name, var, g))
     try:
         if mode == "file":
-            from .linearize import LinearModel
-
             f = Path(sc.driver["model_file"])
-            f = f if f.is_absolute() else sc.file.parent / f
-            return LinearModel.from_json(f).as_control()
-        # hook: fmu_driver.linearize learns the model from the very FMU the run uses
-        from .linearize import linearize
-
-        return linearize(vehicle_path, inputs, outputs, at=sc.vehicle.start).as_control()
+            model = LinearModel.from_json(f if f.is_absolute() else sc.file.parent / f)
+        else:
+            at = {}
+            for k, v in sc.vehicle.start.items():
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ScenarioError(sc.file, f"vehicle.start.{k}", f"linearize sets real values only, "
+                                        f"got {type(v).__name__} {v!r}")
+                at[k] = float(v)
+            fmu_inputs = [p.fmu for p in in_ports if p.fmu is not None]
+            model = linearize(vehicle.path, fmu_inputs, [p.fmu for p in out_ports], at=at, validate=False)
+        where = f"{mode} ({Path(sc.driver['model_file'] if mode == 'file' else vehicle.path).name})"
+        return driver_model(model, in_ports, out_ports, where)
     except FmuDriverError as err:
-        raise ScenarioError(sc.file, "driver.internal_model", f"{mode}: {err}") from None
+        raise ScenarioError(sc.file, key, str(err)) from None
 
 
 def _task_forcing_pilot(sc: Scenario):
@@ -315,30 +370,45 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
             ref = PilotTask.zaal2009a(target_scale=sc.task["target_scale"] or 1.0,
                                       disturbance_scale=sc.task["disturbance_scale"] or 1.0,
                                       motion=sc.driver["motion"])
+            defaults = {"driver.f_t": "task.f_t", "driver.theta": "vehicle.theta",
+                        "vehicle.u": "driver.u", "vehicle.f_d": "task.f_d"}
+            if sc.driver["motion"]:
+                defaults["driver.q"] = "vehicle.q"
             if sc.driver["internal_model"] == "explicit":
                 Hc = _pilot_plant(sc, vehicle)
             else:
-                Hc = _linear_internal(sc, vehicle.path, ["u"], ["theta"])
+                import control
+
+                lin = _linear_internal(sc, vehicle, _merged(sc, defaults, [vehicle], pending=("driver", "task")),
+                                       ["u"], ["theta"], {})
+                Hc = control.tf(lin.as_control())
             task = ref if Hc is None else PilotTask(Hc, ref.ft_shaping, ref.fd_shaping, ref.W_t,
                                                    ref.W_d, motion=sc.driver["motion"])
             forcing = ForcingComponent("task", {
                 "f_t": TimeSource(ft.value) if ft is not None else ZeroSource(),
                 "f_d": TimeSource(fd.value) if fd is not None else ZeroSource()}, h,
                 units={"f_t": "rad", "f_d": "rad"})
-            defaults = {"driver.f_t": "task.f_t", "driver.theta": "vehicle.theta",
-                        "vehicle.u": "driver.u", "vehicle.f_d": "task.f_d"}
-            if sc.driver["motion"]:
-                defaults["driver.q"] = "vehicle.q"
         else:
             path = _path(sc)
-            vp = _vehicle_params(sc)
-            if sc.driver["internal_model"] == "explicit":
-                veh_model = SingleTrack(**vp)
-            else:
-                veh_model = _linear_internal(sc, vehicle.path, ["delta_sw", "F_w"],
-                                             ["y", "psi", "r", "a_y"])
-            speed = vp.get("U", SingleTrack().U)
             gusts = sc.task["crosswind"] == "gusts"
+            defaults = {f"driver.{n}": f"vehicle.{n}" for n in ("x", "y", "psi", "r", "a_y")}
+            defaults["vehicle.delta_sw"] = "driver.delta_sw"
+            if gusts:
+                defaults["vehicle.F_w"] = "task.F_w"
+            if sc.driver["internal_model"] == "explicit":
+                vp = _vehicle_params(sc)
+                veh_model = SingleTrack(**vp)
+                speed = veh_model.U
+            else:
+                from .linearize.internal import forward_speed
+
+                lin = _linear_internal(sc, vehicle, _merged(sc, defaults, [vehicle], pending=("driver", "task")),
+                                       ["delta_sw", "F_w"], ["y", "psi", "r", "a_y"], {"F_w": "F_w"})
+                veh_model = lin.as_control()
+                try:  # the preview spacing: the speed the learnt model embodies
+                    speed = forward_speed(lin)
+                except FmuDriverError as err:
+                    raise ScenarioError(sc.file, "driver.internal_model", str(err)) from None
             tau = sc.task["crosswind_tau"]
             W_d = sc.task["crosswind_intensity"] if gusts else 1.0
             task = DrivingTask(veh_model, speed=speed, preview_time=sc.task["preview_time"],
@@ -346,10 +416,6 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
             src = (SequenceSource(ShapedNoise([1.0], [tau, 1.0], W_d, h, seed=seed + 1))
                    if gusts else ZeroSource())
             forcing = ForcingComponent("task", {"F_w": src}, h, units={"F_w": "N"})
-            defaults = {f"driver.{n}": f"vehicle.{n}" for n in ("x", "y", "psi", "r", "a_y")}
-            defaults["vehicle.delta_sw"] = "driver.delta_sw"
-            if gusts:
-                defaults["vehicle.F_w"] = "task.F_w"
             info_geom["path"] = path.sample(800)
             if hasattr(path, "cones"):
                 info_geom["cones"] = np.asarray(path.cones)
@@ -387,11 +453,23 @@ def _has(components, name: str, kind: str) -> bool:
     return kind == "output" and lookup is not None and var in lookup
 
 
-def _connections(sc: Scenario, defaults: dict[str, str], components, driver):
-    """Defaults (kept where both ends exist and the file does not map the input) + the file's."""
+def _merged(sc: Scenario, defaults: dict[str, str], components, pending=()) -> dict[str, tuple[str, float, float]]:
+    """Defaults (kept where both ends exist and the file does not map the input) + the file's.
+
+    Components named in ``pending`` (not built yet) are taken to have every default signal.
+    """
+    def has(name: str, kind: str) -> bool:
+        return name.partition(".")[0] in pending or _has(components, name, kind)
+
     conns = {t: (s, 1.0, 0.0) for t, s in defaults.items()
-             if t not in sc.connections and _has(components, t, "input") and _has(components, s, "output")}
+             if t not in sc.connections and has(t, "input") and has(s, "output")}
     conns.update(sc.connections)
+    return conns
+
+
+def _connections(sc: Scenario, defaults: dict[str, str], components, driver):
+    """The merged connections (:func:`_merged`), checked: every driver input fed, its control used."""
+    conns = _merged(sc, defaults, components)
     vehicle = next(c for c in components if c.name == "vehicle")
     for v in driver.inputs:
         if f"driver.{v.name}" not in conns:
