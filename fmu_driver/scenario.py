@@ -382,6 +382,10 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
                 lin = _linear_internal(sc, vehicle, _merged(sc, defaults, [vehicle], pending=("driver", "task")),
                                        ["u"], ["theta"], {})
                 Hc = control.tf(lin.as_control())
+                num, den = Hc.num[0][0], Hc.den[0][0]
+                # rounding leaves ~1e-15 leading numerator terms: drop them (relative degree)
+                lead = np.argmax(np.abs(num) > 1e-10 * np.abs(num).max()) if np.any(num) else 0
+                Hc = control.tf(num[lead:], den)
             task = ref if Hc is None else PilotTask(Hc, ref.ft_shaping, ref.fd_shaping, ref.W_t,
                                                    ref.W_d, motion=sc.driver["motion"])
             forcing = ForcingComponent("task", {

@@ -54,7 +54,7 @@ SECTIONS: dict[str, str] = {
                      "model's defaults.",
     "driver.vehicle": "Driving task, ``internal_model = \"explicit\"``: the driver's single-track "
                       "model (``SingleTrack``). Omitted keys are taken from ``[vehicle.start]`` where "
-                      "the names match, else the model's defaults.",
+                      "the names match, else the model's defaults. Ignored by the other internal models.",
     "driver.plant": "Pilot task, ``internal_model = \"explicit\"``: the driver's controlled element "
                     "``Hc(s) = num/den``. Default: the bundled aircraft's ``K (s+z)/(s (s^2+a1 s+a0))`` "
                     "from ``[vehicle.start]``, else Zaal et al.'s ``Ha(s)``.",
@@ -98,8 +98,15 @@ SCHEMA: dict[str, dict[str, Key]] = {
                   "it by an integer.", positive),
         "internal_model": Key("str", "explicit", "", "The driver's internal vehicle model: "
                               "``explicit`` (``[driver.plant]`` / ``[driver.vehicle]``), ``linearize`` "
-                              "(linearised from the vehicle FMU by ``fmu_driver.linearize``) or ``file`` "
-                              "(a saved ``LinearModel`` JSON, ``model_file``).", choices=_MODELS),
+                              "(the vehicle FMU linearised by ``fmu_driver.linearize`` at ``[vehicle.start]``) "
+                              "or ``file`` (a saved ``LinearModel`` JSON from ``fmu-driver linearize --out``, "
+                              "``model_file``); a value ending in ``.json`` is short for ``file`` with that "
+                              "``model_file``. For ``linearize`` and ``file`` the FMU variables and gains are "
+                              "the ones ``[connections]`` wire to the driver (driving: inputs ``delta_sw``, "
+                              "``F_w``, outputs ``y``, ``psi``, ``r``, ``a_y``; pilot: ``u`` to ``theta``); "
+                              "a driving model sets the preview spacing with the speed it embodies "
+                              "(``a_y / r`` in a steady turn). A model the driver cannot stabilise is an error.",
+                              choices=_MODELS),
         "model_file": Key("str", "", "", "``internal_model = \"file\"``: path of the LinearModel JSON "
                           "(relative to the scenario file)."),
         "motion": Key("bool", True, "", "Pilot task: the canals sense the pitch rate (motion on)."),

@@ -80,10 +80,10 @@ def forward_speed(model: LinearModel, control: str = "delta_sw", a_y: str = "a_y
     The lateral acceleration of a body moving at speed ``U`` is ``a_y = dv/dt + U r``
     (Rajamani, *Vehicle Dynamics and Control*, 2nd ed., 2012, Sec. 2.3), so
     ``G_ay(s) / G_r(s) = U + s V(s)/R(s)`` from the steering input: its real part at a frequency
-    ``w`` far below the vehicle's own poles is ``U`` to O(w^2). ``w`` is 1e-3 times the slowest
-    pole that is not an integrator (|p| > 1e-6 ||A||, the rigid-body y and psi): low enough for
-    a 1e-6 relative error, high enough that an identified model's integrators, split by
-    rounding into a pair near 0, do not matter.
+    ``w`` far below the vehicle's own poles is ``U`` to O(w^2). ``w`` is 1e-4 times the slowest
+    pole that is not an integrator (|p| > 1e-6 ||A||; the rigid-body y and psi are): low enough
+    for a ~1e-8 relative error on an exact model, high enough that an identified model's
+    integrators, split by rounding into a pair near 0, do not matter (~1e-7 on the CS test car).
 
     Raises
     ------
@@ -92,7 +92,7 @@ def forward_speed(model: LinearModel, control: str = "delta_sw", a_y: str = "a_y
     """
     lam = np.abs(model.poles())
     slow = lam[lam > 1e-6 * max(1.0, float(np.linalg.norm(model.A)))] if lam.size else lam
-    w = 1e-3 * (float(slow.min()) if slow.size else 1.0)
+    w = 1e-4 * (float(slow.min()) if slow.size else 1.0)
     G = model.frequency_response(np.array([w]))[0]
     j = model.inputs.index(control)
     g_ay, g_r = G[model.outputs.index(a_y), j], G[model.outputs.index(r), j]

@@ -96,7 +96,7 @@ class LinearModel:
         g1, g2 = self.frequency_response(np.array([1e-4, 1e-5]))
         pole = np.abs(g2) > 5 * np.abs(g1)
         lead = np.where(np.abs(g2.real) >= np.abs(g2.imag), g2.real, -g2.imag)
-        return np.where(pole, np.inf * np.sign(lead), g2.real)
+        return np.where(pole, np.copysign(np.inf, lead), g2.real)
 
     def describe(self) -> str:
         """A human-readable summary: method, quality, poles, DC gains and matrices."""
