@@ -91,6 +91,22 @@ def test_iso3888_nonlinear_linearised_driver_tracks_like_the_analytic_one():
     assert lin["rms_tracking_error_m"] == pytest.approx(ana["rms_tracking_error_m"], rel=1e-4)
 
 
+@pytest.mark.parametrize("name,rms", [("lane_keeping_crosswind", "rms_tracking_error_m"),
+                                      ("pitch_tracking", "rms_tracking_error_rad")])
+def test_linearize_equals_explicit_on_the_bundled_linear_vehicles(name, rms):
+    """Gust force wired through ``task.F_w`` (driving) and ``u -> theta`` (pilot): same loop."""
+    f = ROOT / "scenarios" / f"{name}.toml"
+    runs = {}
+    for im in ("explicit", "linearize"):
+        doc = tomllib.loads(f.read_text())
+        doc["driver"]["internal_model"] = im
+        doc["run"].update(duration=5.0, analysis_window=0.0, noise=False)
+        runs[im] = _run(doc, f)[1]
+    assert runs["explicit"][rms] > 0
+    assert runs["linearize"][rms] == pytest.approx(runs["explicit"][rms], rel=1e-6)
+    assert runs["linearize"]["rms_control_rad"] == pytest.approx(runs["explicit"]["rms_control_rad"], rel=1e-6)
+
+
 # ------------------------------------------------------------------ the foreign FMI 3.0 CS car
 CONNECTIONS = '''
 [connections]
