@@ -1,0 +1,287 @@
+"""Identification of the Nash & Cole LQG model's parameters (seed paper, Section 3.2).
+
+Prediction
+    The deterministic (noise-free) closed loop of the very driver that ``run`` steps
+    (``fmu_driver.model.design`` + the closed loop of ``fmu_driver.model.closedloop``), driven by
+    the measured forcing functions; the noise parameters act only through the Kalman gains.
+
+Cost (output error, indirect identification, Ljung 1999)
+    ``J = sum_trials SSE_i / sum u_i^2`` over the measurement window: the sum over trials of
+    ``1 - VAF_i/100`` of Eq. (8) (normalised per trial so that a fixed-set fit weighs every trial
+    alike; for one trial it is the paper's least-squares cost up to a constant factor).
+    Two exact evaluations of the same steady-state quantity:
+
+    * ``method="time"``: ``simulate_closed_loop`` from rest over the run (90 s for the pitch
+      trials, compared over the last 81.92 s, as in the paper).  A record that *is* only the
+      window (AE2224-I: 81.92 s) is preceded by one extra period of its periodic forcing, so the
+      start-up transient has 81.92 s to decay before the compared window.
+    * ``method="periodic"`` (default, ~2x faster): the forcing is periodic over the window, so
+      the steady-state response at every excited bin k is ``H(e^{j w_k dt}) F(k)`` with ``H``
+      the discrete closed loop's frequency response (``model.frequency_response``); by Parseval
+      ``SSE = sum u^2 - (2/N) sum_k |U_m(k)|^2 + (2/N) sum_k |U_m(k) - U(k)|^2`` exactly (excited
+      bins are interior rfft bins).  It differs from the time method only by the residual
+      start-up transient after 8.08 s (checked in the tests).
+
+Search (as the paper: genetic algorithm with population 100, then ``fmincon``)
+    ``scipy.optimize.differential_evolution`` (seeded, population ~100, ``polish=False``,
+    optional ``workers``) in a transformed space (log10 of ``q_delta`` and the noise intensities,
+    linear delays and neuromuscular parameters), then bounded L-BFGS-B polishes from the best
+    ``n_polish`` distinct DE members (multi-start: the cost has local minima and weakly
+    identifiable directions).  Parameters ending within 0.5 % of the search range of a bound are
+    flagged: they are not identified by the data.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import differential_evolution, minimize
+
+from ..errors import DataError, ModelError
+from ..model import DriverParams, design, frequency_response, simulate_closed_loop
+from .data import TrackingData
+from .vaf import excited_bins, vaf, vaf_excited
+
+#: search bounds: name -> (low, high, log-scaled?).  Noise intensities in continuous-time units
+#: (rad sqrt(s) etc., ``DriverParams``); delays >= 2 model steps; omega_nm/zeta_nm around the
+#: relaxed/tensed ranges of Pick & Cole (2007).
+BOUNDS: dict[str, tuple[float, float, bool]] = {
+    "q_delta": (1e-4, 1e3, True),
+    "V_e": (1e-6, 1e-1, True),
+    "V_omega": (1e-6, 1e0, True),
+    "W": (1e-6, 1e-1, True),
+    "tau_vi": (0.02, 0.5, False),
+    "tau_ve": (0.02, 0.5, False),
+    "omega_nm": (3.0, 40.0, False),
+    "zeta_nm": (0.05, 2.0, False),
+}
+PILOT_MOTION = ("q_delta", "V_e", "V_omega", "W", "tau_vi", "tau_ve", "omega_nm", "zeta_nm")
+PILOT_VISUAL = ("q_delta", "V_e", "W", "tau_vi", "omega_nm", "zeta_nm")
+BAD_COST = 1e3  # cost of a parameter set the model rejects (ModelError) or that goes unstable
+
+
+@dataclass(frozen=True)
+class ParamSpace:
+    """Free parameters (with bounds) and fixed values; maps vectors <-> ``DriverParams``."""
+
+    free: tuple[str, ...]
+    fixed: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=lambda: dict(BOUNDS))
+
+    def __post_init__(self):
+        unknown = [n for n in self.free if n not in self.bounds]
+        if unknown:
+            raise ModelError(f"no search bounds for parameter(s) {unknown}; known {sorted(self.bounds)}")
+
+    def box(self) -> list[tuple[float, float]]:
+        """Bounds in the search space."""
+        return [(math.log10(lo), math.log10(hi)) if lg else (lo, hi) for lo, hi, lg in (self.bounds[n] for n in self.free)]
+
+    def to_params(self, v: Sequence[float]) -> DriverParams:
+        vals = dict(self.fixed)
+        for n, x in zip(self.free, v):
+            vals[n] = 10.0 ** x if self.bounds[n][2] else float(x)
+        return DriverParams(**vals)
+
+    def to_vector(self, p: DriverParams) -> np.ndarray:
+        return np.array([math.log10(getattr(p, n)) if self.bounds[n][2] else getattr(p, n) for n in self.free])
+
+    def on_bound(self, v: Sequence[float], rel: float = 5e-3) -> list[str]:
+        return [n for n, x, (lo, hi) in zip(self.free, v, self.box()) if min(x - lo, hi - x) <= rel * (hi - lo)]
+
+
+@dataclass
+class FitCase:
+    """One trial to fit: the task, the measured data (one run) and the compared window.
+
+    ``data`` is either a full run (e.g. 90 s) whose last ``window`` seconds are compared, or just
+    the window (then ``lead_in`` periods of the periodic forcing are simulated first).
+    """
+
+    task: object
+    data: TrackingData
+    window: float = 81.92
+    name: str = ""
+
+    def __post_init__(self):
+        if self.data.n_runs != 1:
+            raise DataError(f"{self.data.source}: fit one run or the run average, got {self.data.n_runs} runs")
+        n = int(round(self.window / self.data.dt))
+        if n > self.data.t.size:
+            raise DataError(f"{self.data.source}: variable 't' covers {self.data.t.size * self.data.dt:.3f} s, shorter than the {self.window} s window")
+        self.n_win = n
+        w = self.data.window(self.window)
+        self.u_win = w.u[:, 0]
+        self.bins = excited_bins(w.f_t, w.f_d)
+        self.omega = 2 * np.pi * self.bins / (n * self.data.dt)
+        self.Ft = np.fft.rfft(w.f_t)[self.bins]
+        self.Fd = np.fft.rfft(w.f_d)[self.bins]
+        self.Um = np.fft.rfft(self.u_win)[self.bins]
+        self.sumsq = float(np.sum(self.u_win**2))
+        self.off_bins = self.sumsq - 2.0 / n * float(np.sum(np.abs(self.Um) ** 2))  # remnant power
+
+
+def predict(case: FitCase, p: DriverParams, dt: float, method: str = "periodic") -> np.ndarray:
+    """Modelled control over the compared window (length ``case.n_win``)."""
+    ds = design(case.task, p, dt)
+    if method == "periodic":
+        H = frequency_response(ds, case.omega, inputs=("f_t", "f_d"), outputs=("u",))
+        U = np.zeros(case.n_win // 2 + 1, complex)
+        U[case.bins] = H[0, 0] * case.Ft + H[0, 1] * case.Fd
+        return np.fft.irfft(U, n=case.n_win)
+    if method != "time":
+        raise ModelError(f"method must be 'periodic' or 'time', got {method!r}")
+    d = case.data
+    f_t, f_d = d.f_t, d.f_d
+    if d.t.size == case.n_win:  # window only: one lead-in period of the periodic forcing
+        f_t, f_d = np.tile(f_t, 2), np.tile(f_d, 2)
+    return simulate_closed_loop(ds, f_t, f_d)["u"][-case.n_win:]
+
+
+def case_cost(case: FitCase, p: DriverParams, dt: float, method: str = "periodic") -> float:
+    """``SSE / sum u^2`` over the window (``1 - VAF/100``)."""
+    ds_cost = None
+    if method == "periodic":
+        ds = design(case.task, p, dt)
+        H = frequency_response(ds, case.omega, inputs=("f_t", "f_d"), outputs=("u",))
+        U = H[0, 0] * case.Ft + H[0, 1] * case.Fd
+        ds_cost = case.off_bins + 2.0 / case.n_win * float(np.sum(np.abs(case.Um - U) ** 2))
+    else:
+        ds_cost = float(np.sum((case.u_win - predict(case, p, dt, method)) ** 2))
+    return ds_cost / case.sumsq
+
+
+class Objective:
+    """Picklable cost ``J(v)`` over several cases (for DE ``workers``)."""
+
+    def __init__(self, cases: Sequence[FitCase], space: ParamSpace, dt: float, method: str):
+        self.cases, self.space, self.dt, self.method = list(cases), space, dt, method
+
+    def __call__(self, v) -> float:
+        try:
+            p = self.space.to_params(v)
+            with np.errstate(all="ignore"):
+                J = sum(case_cost(c, p, self.dt, self.method) for c in self.cases)
+        except (ModelError, np.linalg.LinAlgError, ValueError):
+            return BAD_COST
+        return J if np.isfinite(J) and J < BAD_COST else BAD_COST
+
+
+@dataclass
+class FitResult:
+    """Outcome of :func:`fit`."""
+
+    params: DriverParams
+    cost: float
+    vaf: list[float]
+    vaf_excited: list[float]
+    on_bound: list[str]
+    nfev: int
+    seconds: float
+    converged: bool
+    message: str
+    history: list[tuple[int, float]] = field(default_factory=list)  # (generation, best mean VAF)
+
+    def to_dict(self) -> dict:
+        return {"params": self.params.as_dict(), "cost": self.cost, "vaf": self.vaf, "vaf_excited": self.vaf_excited,
+                "on_bound": self.on_bound, "nfev": self.nfev, "seconds": self.seconds, "converged": self.converged, "message": self.message}
+
+
+def evaluate(cases: Sequence[FitCase], p: DriverParams, dt: float, method: str = "periodic") -> tuple[list[float], list[float], list[np.ndarray]]:
+    """Per case: time-domain VAF (Eq. 8), VAF at the excited bins, and the modelled window."""
+    v, ve, us = [], [], []
+    for c in cases:
+        u = predict(c, p, dt, method)
+        v.append(vaf(c.u_win, u))
+        ve.append(vaf_excited(c.u_win, u, c.bins))
+        us.append(u)
+    return v, ve, us
+
+
+def fit(
+    cases: Sequence[FitCase],
+    space: ParamSpace,
+    dt: float = 0.01,
+    *,
+    method: str = "periodic",
+    seed: int = 0,
+    popsize: int | None = None,
+    maxiter: int = 30,
+    tol: float = 1e-3,
+    workers: int = 1,
+    n_polish: int = 3,
+    polish_maxiter: int = 60,
+    x0: DriverParams | None = None,
+    progress: Callable[[str], None] | None = print,
+) -> FitResult:
+    """Identify ``space.free`` on ``cases`` (one case: per-trial fit; several: a fixed set).
+
+    Parameters
+    ----------
+    popsize : DE population multiplier; default so that the population is ~100 (the paper's GA).
+    maxiter : DE generations at most; ``tol`` DE's relative convergence tolerance.
+    workers : DE parallel workers (``-1``: all cores); evaluation is picklable.
+    n_polish : number of best distinct DE members polished by bounded L-BFGS-B.
+    x0 : optional known-good start, put into the initial population.
+    progress : called with one line per generation (generation, best mean VAF); None: silent.
+
+    A fit that cannot converge is reported (``converged=False`` and the message), not raised.
+    """
+    t0 = time.perf_counter()
+    obj = Objective(cases, space, dt, method)
+    box = space.box()
+    nfree = len(box)
+    popsize = popsize or max(2, int(math.ceil(100 / nfree)))
+    history: list[tuple[int, float]] = []
+    ncase = len(cases)
+
+    def cb(intermediate_result):
+        gen = int(getattr(intermediate_result, "nit", len(history) + 1))
+        if history and history[-1][0] == gen:  # scipy may report a generation twice
+            return
+        best_vaf = 100.0 * (1.0 - intermediate_result.fun / ncase)
+        history.append((gen, best_vaf))
+        if progress:
+            progress(f"generation {gen}: best mean VAF {best_vaf:.2f} %")
+
+    init = "latinhypercube"
+    if x0 is not None:
+        rng = np.random.default_rng(seed)
+        lo, hi = np.array(box).T
+        pop = lo + rng.uniform(size=(popsize * nfree, nfree)) * (hi - lo)
+        pop[0] = np.clip(space.to_vector(x0), lo, hi)
+        init = pop
+    de = differential_evolution(
+        obj, box, seed=seed, popsize=popsize, maxiter=maxiter, tol=tol, polish=False, init=init,
+        workers=workers, updating="deferred" if workers != 1 else "immediate", callback=cb,
+    )
+    nfev = int(de.nfev)
+    # multi-start polish from the best distinct members
+    order = np.argsort(de.population_energies)
+    starts: list[np.ndarray] = []
+    span = np.array([hi - lo for lo, hi in box])
+    for i in order:
+        cand = de.population[i]
+        if all(np.max(np.abs(cand - s) / span) > 0.02 for s in starts):
+            starts.append(cand)
+        if len(starts) >= n_polish:
+            break
+    best_x, best_f, msg, ok = de.x, float(de.fun), str(de.message), bool(de.success)
+    for s in starts:
+        res = minimize(obj, s, method="L-BFGS-B", bounds=box, options={"maxiter": polish_maxiter, "eps": 1e-6})
+        nfev += int(res.nfev)
+        if res.fun < best_f:
+            best_x, best_f, msg, ok = res.x, float(res.fun), f"polish: {res.message}", bool(res.success) or ok
+    if progress:
+        progress(f"polished: best mean VAF {100 * (1 - best_f / ncase):.2f} % ({nfev} evaluations, {time.perf_counter() - t0:.1f} s)")
+    if best_f >= BAD_COST:
+        p = space.to_params(best_x)
+        return FitResult(p, best_f, [float("nan")] * ncase, [float("nan")] * ncase, [], nfev, time.perf_counter() - t0, False,
+                         "no stable parameter set found in the bounds")
+    p = space.to_params(best_x)
+    v, ve, _ = evaluate(cases, p, dt, method)
+    return FitResult(p, best_f, v, ve, space.on_bound(best_x), nfev, time.perf_counter() - t0, ok, msg, history)

@@ -1,0 +1,48 @@
+"""LQG identification: periodic vs time-domain cost, and a fast parameter-recovery check."""
+
+import numpy as np
+import pytest
+
+from fmu_driver.identify.data import TrackingData
+from fmu_driver.identify.fit import FitCase, ParamSpace, case_cost, fit, predict
+from fmu_driver.identify.pitch_experiment import build_trial
+from fmu_driver.model import DriverParams, PilotTask, design, simulate_closed_loop
+
+DT = 0.01
+TRUE = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
+
+
+def _model_case(params=TRUE):
+    """Trial 5 forcing, control signal produced by the LQG model itself (noise off), 90 s."""
+    tr = build_trial(5)
+    task = PilotTask.zaal2009a(tr.target_scale, tr.disturbance_scale, motion=True)
+    d = tr.data
+    u = simulate_closed_loop(design(task, params, DT), d.f_t, d.f_d)["u"]
+    data = TrackingData("model-generated", d.t, d.f_t, d.f_d, u[:, None], d.x)
+    return FitCase(task, data)
+
+
+def test_periodic_cost_equals_time_domain_cost():
+    case = _model_case()
+    p = TRUE.replace(q_delta=0.2, tau_vi=0.25)
+    c_time, c_per = case_cost(case, p, DT, "time"), case_cost(case, p, DT, "periodic")
+    assert c_per == pytest.approx(c_time, rel=2e-3, abs=1e-6)  # differ only by the decayed start-up transient
+    assert case_cost(case, TRUE, DT, "time") == pytest.approx(0.0, abs=1e-20)
+    # the from-rest run still carries 0.27 % of peak of start-up transient at t = 8.08 s (slow canal
+    # pole, 5.9 s); it has decayed to 1e-8 by the window's last 10 s
+    u_per = predict(case, TRUE, DT, "periodic")
+    np.testing.assert_allclose(u_per, case.u_win, atol=5e-3 * np.abs(case.u_win).max())
+    np.testing.assert_allclose(u_per[-1000:], case.u_win[-1000:], atol=1e-6 * np.abs(case.u_win).max())
+
+
+def test_fast_parameter_recovery():
+    """CI version: 3 free parameters, a start 20-30 % off, a 2-generation DE, then the polish."""
+    case = _model_case()
+    space = ParamSpace(("q_delta", "tau_vi", "omega_nm"), fixed={k: v for k, v in TRUE.as_dict().items() if k not in ("q_delta", "tau_vi", "omega_nm")})
+    start = TRUE.replace(q_delta=0.065, tau_vi=0.22, omega_nm=9.0)
+    res = fit([case], space, DT, maxiter=1, popsize=4, n_polish=1, x0=start, seed=1, progress=None, polish_maxiter=40)
+    assert res.vaf[0] >= 99.9
+    assert res.params.q_delta == pytest.approx(TRUE.q_delta, rel=0.02)
+    assert res.params.omega_nm == pytest.approx(TRUE.omega_nm, rel=0.02)
+    assert abs(res.params.tau_vi - TRUE.tau_vi) < 0.005
+    assert res.on_bound == []
