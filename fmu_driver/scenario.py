@@ -425,7 +425,11 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
                 info_geom["cones"] = np.asarray(path.cones)
             info_geom["vehicle_size"] = (sc.task["vehicle_length"], sc.task["vehicle_width"])
             pose = ("/vehicle/x", "/vehicle/y", "/vehicle/psi")
-        d = design(task, params, dt)
+        try:
+            d = design(task, params, dt)
+        except (ValueError, np.linalg.LinAlgError) as err:  # scipy's Riccati solvers
+            raise ScenarioError(sc.file, "driver", f"the LQG design failed numerically: "
+                                f"{str(err).splitlines()[0]}") from None
     except ScenarioError:
         raise
     except FmuDriverError as err:
