@@ -285,3 +285,26 @@ def fit(
     p = space.to_params(best_x)
     v, ve, _ = evaluate(cases, p, dt, method)
     return FitResult(p, best_f, v, ve, space.on_bound(best_x), nfev, time.perf_counter() - t0, ok, msg, history)
+
+
+def pilot_task_for(data: TrackingData, hc_num, hc_den, motion: bool):
+    """A ``PilotTask`` for measured data: Delft forcing shaping ``Hf^2`` (target) and ``Hf^2/Hc``
+    (disturbance, so its effect on x has the target's spectrum), ``Hf = (1 + 0.1 s)/(1 + 0.8 s)``
+    (zaal2009a.json; the AE2224-I data use the same multisine design), with ``W_t``, ``W_d`` set
+    as in the seed's Section 3.1: white noise through the shaping has the forcing's RMS.
+    ASSUMPTION for other data sets: the same shaping.
+    """
+    import control
+
+    from ..model.lti import h2_norm, strictly_proper
+    from ..model.tasks import OMEGA_C
+
+    Hc = control.tf(list(hc_num), list(hc_den))
+    Hf = control.tf([0.1, 1.0], [0.8, 1.0])
+    ft = strictly_proper(Hf * Hf, OMEGA_C)
+    fd = strictly_proper(control.minreal(Hf * Hf / Hc, verbose=False), OMEGA_C)
+    W_t = float(np.std(data.f_t)) / h2_norm(ft)
+    W_d = float(np.std(data.f_d)) / h2_norm(fd)
+    from ..model import PilotTask
+
+    return PilotTask(Hc, ft, fd, W_t, W_d, motion=motion)
