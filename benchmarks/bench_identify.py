@@ -1,0 +1,45 @@
+"""Wall time of one per-trial LQG fit and of the pitch replication, as ratios to one cost evaluation.
+
+Usage: python benchmarks/bench_identify.py [maxiter] [workers] [--full]
+  default: one per-trial fit (trial 5); --full: 8 per-trial fits + the fixed set.
+Reports: seconds per cost evaluation (periodic and time methods), fit wall time, evaluations,
+VAF, and the fit time in units of one evaluation.
+"""
+
+import sys
+import time
+
+from fmu_driver.identify.fit import PILOT_MOTION, FitCase, ParamSpace, case_cost, fit
+from fmu_driver.identify.pitch_experiment import build_trial
+from fmu_driver.model import DriverParams, PilotTask
+
+
+def case_for(n):
+    t = build_trial(n)
+    return FitCase(PilotTask.zaal2009a(t.target_scale, t.disturbance_scale, motion=True), t.data, name=f"trial {n}")
+
+
+if __name__ == "__main__":
+    maxiter = int(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].isdigit() else 10
+    workers = int(sys.argv[2]) if len(sys.argv) > 2 and sys.argv[2].isdigit() else 2
+    c5 = case_for(5)
+    p = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
+    per = {}
+    for m in ("periodic", "time"):
+        t0 = time.perf_counter()
+        for _ in range(5):
+            case_cost(c5, p, 0.01, m)
+        per[m] = (time.perf_counter() - t0) / 5
+    print(f"| one cost evaluation, periodic | {per['periodic']*1e3:.0f} ms | 1.0 |")
+    print(f"| one cost evaluation, time (90 s dlsim) | {per['time']*1e3:.0f} ms | {per['time']/per['periodic']:.2f} |")
+    cases = [case_for(i) for i in range(1, 9)] if "--full" in sys.argv else [c5]
+    total = 0.0
+    for c in cases:
+        r = fit([c], ParamSpace(PILOT_MOTION), maxiter=maxiter, workers=workers, progress=None)
+        total += r.seconds
+        print(f"| per-trial fit {c.name} (DE {maxiter} gen, {workers} workers) | {r.seconds:.0f} s, {r.nfev} evals, VAF {r.vaf[0]:.1f} % | {r.seconds/per['periodic']:.0f} |")
+    if "--full" in sys.argv:
+        r = fit(cases, ParamSpace(PILOT_MOTION), maxiter=maxiter, workers=workers, progress=None)
+        total += r.seconds
+        print(f"| fixed set, 8 trials | {r.seconds:.0f} s, VAF {min(r.vaf):.1f}-{max(r.vaf):.1f} % | {r.seconds/per['periodic']:.0f} |")
+        print(f"| whole replication | {total:.0f} s | {total/per['periodic']:.0f} |")
