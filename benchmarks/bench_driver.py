@@ -5,9 +5,9 @@ Both figures are ratios against a baseline measured in the same run:
 
 * step: microseconds per ``Driver.step`` (noise on) vs a bare numpy ``x = A x + B u`` loop of
   the same state size (target <= 3x);
-* design: milliseconds per ``design`` (LQR + KBL-predictor Kalman filter) vs the naive design
-  that hands the full delay-augmented system to ``scipy.linalg.solve_discrete_are``
-  (``predictor=False``); target <= 10 ms.
+* design: milliseconds per ``design`` (LQR + KBL-predictor Kalman filter, both DAREs by
+  doubling) vs the naive design that hands the full delay-augmented system to
+  ``scipy.linalg.solve_discrete_are`` (``predictor=False`` with scipy's solver); target <= 10 ms.
 
 BLAS threads are pinned to one: on small matrices a multi-threaded OpenBLAS on a shared
 2-core machine is 10x slower, and the identification runs designs in parallel workers anyway.
@@ -24,6 +24,7 @@ import platform  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
+import scipy.linalg  # noqa: E402
 
 from fmu_driver.model import Driver, DriverParams, PilotTask, design  # noqa: E402
 
@@ -72,7 +73,14 @@ def time_designs(n=20):
         return (time.perf_counter() - t0) / count, d.A_X.shape[0]
 
     fast = min(run(True, n) for _ in range(3))
-    naive = min(run(False, max(3, n // 5)) for _ in range(3))
+    # the naive baseline: the full delay-augmented system handed to scipy's QZ-based solver
+    import fmu_driver.model.lqg as lqg
+    own = lqg.solve_dare
+    lqg.solve_dare = lambda A, B, Q, R, what: scipy.linalg.solve_discrete_are(A, B, Q, R)
+    try:
+        naive = min(run(False, max(3, n // 5)) for _ in range(3))
+    finally:
+        lqg.solve_dare = own
     return fast, naive
 
 

@@ -115,12 +115,12 @@ def _vehicle_with_extra_mode(driven: bool) -> control.StateSpace:
 
 
 def test_unstabilisable_and_undetectable_plants_are_rejected_before_riccati(monkeypatch):
-    import scipy.linalg
+    import fmu_driver.model.lqg as lqg
 
     def no_riccati(*a, **k):
         raise AssertionError("Riccati solved")
 
-    monkeypatch.setattr(scipy.linalg, "solve_discrete_are", no_riccati)
+    monkeypatch.setattr(lqg, "solve_dare", no_riccati)
     with pytest.raises(ModelError, match="not stabilisable"):
         design(DrivingTask(_vehicle_with_extra_mode(False), speed=22.22, preview_time=0.2), DRIVER, 0.02)
     with pytest.raises(ModelError, match="not detectable"):
@@ -133,3 +133,37 @@ def test_improper_forcing_is_made_strictly_proper_and_motion_needs_a_rate():
         assert len(tf.den[0][0]) > len(np.trim_zeros(tf.num[0][0], "f"))
     with pytest.raises(ModelError, match="strictly proper controlled element"):
         PilotTask(([2.0], [1.0]), ([1.0], [1.0, 1.0]), ([1.0], [1.0, 1.0]), 1.0, 1.0, motion=True)
+
+
+def test_doubling_solves_the_dare_like_scipy():
+    import scipy.linalg
+    from fmu_driver.model.lqg import dare_doubling
+
+    rng = np.random.default_rng(4)
+    A = rng.standard_normal((12, 12)) * 0.4
+    A[0, 0] = 1.0                                    # a mode on the unit circle
+    B = rng.standard_normal((12, 2))
+    Q = np.diag(rng.random(12))
+    R = np.diag([0.5, 2.0])
+    np.testing.assert_allclose(dare_doubling(A, B, Q, R), scipy.linalg.solve_discrete_are(A, B, Q, R),
+                               rtol=1e-9, atol=1e-11)
+
+
+def test_design_where_the_qz_reordering_fails():
+    """At 18 m/s (dt 0.05 s, 1.5 s preview) scipy's QZ-based DARE reports an ill-conditioned
+    reordering; the doubling solver still gives the stabilising solution."""
+    import scipy.linalg
+    from fmu_driver.model.closedloop import closed_loop_matrices
+
+    p = DRIVER.replace(q_delta=0.1, V_e=1e-3, V_omega=1e-3, V_a=1e-2, W=1e-3, tau_vi=0.2, tau_ve=0.1, zeta_nm=0.7)
+    d = design(DrivingTask(driving_task().vehicle.__class__(U=18.0), preview_time=1.5), p, 0.05)
+    Qn, Rn = d.G_X @ np.diag(d.proc_std**2) @ d.G_X.T, np.diag(d.meas_std**2)
+    try:  # scipy 1.17 with OpenBLAS here: "Reordering ... failed"; other builds may succeed
+        scipy.linalg.solve_discrete_are(d.A_X.T, d.C_X.T, Qn, Rn)
+    except ValueError as err:
+        assert "Reordering" in str(err)
+    A, P, C = d.A_X, d.P, d.C_X
+    res = A @ P @ A.T - P + Qn - A @ P @ C.T @ np.linalg.solve(C @ P @ C.T + Rn, C @ P @ A.T)
+    assert np.abs(res).max() < 1e-9 * np.abs(P).max()
+    assert np.abs(np.linalg.eigvals(A - A @ d.L @ C)).max() < 1.0       # stabilising
+    assert np.abs(np.linalg.eigvals(closed_loop_matrices(d)[0])).max() < 1.0
