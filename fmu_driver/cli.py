@@ -7,13 +7,20 @@ taking the parsed arguments and returning an exit code.
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import pkgutil
-import sys
+import os
 
-from . import __version__
-from .errors import FmuDriverError
+# The model's matrices are small: a multi-threaded BLAS only adds contention (10x slower designs
+# measured on a shared 2-core machine). Set before numpy is first imported; the user's setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import pkgutil  # noqa: E402
+import sys  # noqa: E402
+
+from . import __version__  # noqa: E402
+from .errors import FmuDriverError  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:

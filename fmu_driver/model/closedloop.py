@@ -96,8 +96,6 @@ def frequency_response(ds: DriverDesign, omega, inputs=("f_t", "f_d"), outputs=(
     co = [outs.index(o) for o in outputs]
     B, C, D = B[:, bi], C[co], D[co][:, bi]
     n = A.shape[0]
-    H = np.empty((len(co), len(bi), len(omega)), complex)
-    for k, w in enumerate(np.atleast_1d(omega)):
-        z = np.exp(1j * w * ds.dt)
-        H[:, :, k] = C @ np.linalg.solve(z * np.eye(n) - A, B) + D
-    return H
+    z = np.exp(1j * np.atleast_1d(np.asarray(omega, float)) * ds.dt)
+    X = np.linalg.solve(z[:, None, None] * np.eye(n) - A, np.broadcast_to(B, (z.size, *B.shape)))
+    return np.moveaxis(C @ X + D, 0, -1)

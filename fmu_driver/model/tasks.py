@@ -71,7 +71,7 @@ class _Task:
     channels: tuple[Channel, ...]
 
     def __init__(self) -> None:
-        self._cache: dict[float, list[Block]] = {}
+        self._cache: dict[tuple, list[Block]] = {}
 
     @property
     def cost(self) -> Combo:
@@ -91,8 +91,12 @@ class _Task:
         return None
 
     def sensor_blocks(self, dt: float) -> list[Block]:
-        return [_block(f"sense_{c.name}", c.sensor, dt, [c.signal], [f"{c.name}_sensed"])
-                for c in self.channels if c.sensor is not None]
+        """ZOH blocks of the channels' sensor filters (cached per step)."""
+        key = ("sensors", dt, len(self.channels))
+        if key not in self._cache:
+            self._cache[key] = [_block(f"sense_{c.name}", c.sensor, dt, [c.signal], [f"{c.name}_sensed"])
+                                for c in self.channels if c.sensor is not None]
+        return self._cache[key]
 
     def measurement(self, channel: Channel) -> Combo:
         """The channel's sensed (pre-delay) signal as a combination of internal-plant signals."""
@@ -113,8 +117,11 @@ class _Task:
         return 0
 
     def truth_blocks(self, dt: float) -> list[Block]:
-        """Blocks of the true controlled element, externals ``(control, *forcing_signals)``."""
-        return self._truth_blocks(dt)
+        """Blocks of the true controlled element, externals ``(control, *forcing_signals)`` (cached)."""
+        key = ("truth", dt)
+        if key not in self._cache:
+            self._cache[key] = self._truth_blocks(dt)
+        return self._cache[key]
 
     def process_noise(self, params: DriverParams) -> np.ndarray:
         """Intensities of the plant's white-noise inputs ``(w, w_t, w_d)``."""
