@@ -275,22 +275,23 @@ class Master:
                 opened.append(s)
             for c in comps:
                 c.setup(t0)
+            # bound methods and views, looked up once (the loop runs ~10^4-10^6 times)
+            gets = [(c.get, names, y[a:b]) for c, names, a, b in slices if b > a]
+            sets = [(c.set, names, idx, gain, off, plain) for c, names, idx, gain, off, plain in inputs]
+            steps_ = [c.do_step for c in comps]
+            take = np.take
             for k in range(n):
-                t = times[k]
-                for c, names, a, b in slices:
-                    if b > a:
-                        y[a:b] = c.get(names)
+                t = float(times[k])
+                for get, names, view in gets:
+                    view[:] = get(names)
                 if y.dot(zeros) != 0.0:  # NaN or Inf anywhere (finite * 0 == 0)
                     self._raise_nonfinite(y, t)
-                row = rec[k]
-                row[:n_out] = y.take(rec_idx)
-                for c, names, idx, gain, off, plain in inputs:
+                take(y, rec_idx, out=rec[k, :n_out])
+                for set_, names, idx, gain, off, plain in sets:
                     u = y.take(idx)
-                    if not plain:
-                        u = u * gain + off
-                    c.set(names, u)
-                for c in comps:
-                    c.do_step(t, h)
+                    set_(names, u if plain else u * gain + off)
+                for do_step in steps_:
+                    do_step(t, h)
                 n_rec = k + 1
                 if n_rec - written >= chunk:
                     self._write(opened, steps, times, rec, written, n_rec)

@@ -172,6 +172,10 @@ class Driver:
     design : from :func:`fmu_driver.model.design`.
     noise : add measurement and motor noise (seeded by ``reset``); off for deterministic runs.
     keep_history : keep every step's state and inputs until :meth:`take_internals` (for logging).
+
+    The steps live in one buffer whose row ``k`` is ``[z(k), raw(k), noise(k)]``: noise is drawn
+    for a block of rows at a time, a step writes ``raw`` into its row and one matrix product
+    gives the next row's state and the next output. The noise sequence depends only on the seed.
     """
 
     BLOCK = 1024
@@ -191,6 +195,7 @@ class Driver:
         # the delay registers of a preview task make F large and very sparse
         self._FG = scipy.sparse.csr_matrix(FG) if FG.shape[0] > self.SPARSE_ABOVE else FG
         self._I = np.hstack([s.I_z, s.I_in])
+        self._next = np.zeros(s.n + 1)
         self.reset(seed)
 
     @property
@@ -204,49 +209,68 @@ class Driver:
     def reset(self, seed: int | None = 0) -> None:
         """Zero state (the driver at rest), restart the noise from ``seed``, clear the history."""
         s = self.system
-        self._zin = np.zeros(s.n + s.G.shape[1])
-        self._u = 0.0
         self._rng = np.random.default_rng(seed)
-        self._noise = np.zeros((0, len(self._std)))
+        self._pool = np.zeros((0, len(self._std)))
+        self._buf = np.zeros((self.BLOCK, s.n + s.G.shape[1]))
+        self._fill_noise(0)
         self._k = 0
-        self._hist = np.zeros((self.BLOCK, self._zin.size))
-        self._rows = 0
+        self._u = 0.0
+        self._last = self._buf[0].copy()
+
+    def _draw(self, m: int) -> np.ndarray:
+        """The next ``m`` rows of the noise sequence (drawn ``BLOCK`` rows at a time)."""
+        out = []
+        while m > 0:
+            if len(self._pool) == 0:
+                self._pool = self._rng.standard_normal((self.BLOCK, len(self._std))) * self._std
+            take, self._pool = self._pool[:m], self._pool[m:]
+            out.append(take)
+            m -= len(take)
+        return np.vstack(out) if out else np.zeros((0, len(self._std)))
+
+    def _fill_noise(self, start: int) -> None:
+        if self.noise:
+            s = self.system
+            self._buf[start:, s.n + s.n_raw:] = self._draw(len(self._buf) - start)
+
+    def _make_room(self) -> None:
+        """Row ``k + 1`` must exist: grow the buffer (history kept) or move row ``k`` to the front."""
+        k = self._k
+        if self.keep_history:
+            old = len(self._buf)
+            self._buf = np.vstack([self._buf, np.zeros_like(self._buf)])
+            self._fill_noise(old)
+        else:
+            self._buf[0] = self._buf[k]
+            self._k = 0
+            self._fill_noise(1)
 
     @property
     def output(self) -> float:
         """The control held over the current step (after the neuromuscular filter)."""
         return self._u
 
-    def _next_noise(self) -> np.ndarray:
-        if self._k >= len(self._noise):
-            self._noise = self._rng.standard_normal((self.BLOCK, len(self._std))) * self._std
-            self._k = 0
-        row = self._noise[self._k]
-        self._k += 1
-        return row
-
     def step(self, raw) -> float:
         """Consume the raw measurements at ``t_k`` (order ``raw_inputs``); return ``u(k+1)``."""
+        if self._k + 1 >= len(self._buf):
+            self._make_room()
         s = self.system
-        n, nr = s.n, s.n_raw
-        zin = self._zin
-        zin[n:n + nr] = raw
-        if self.noise:
-            zin[n + nr:] = self._next_noise()
-        if not self.keep_history:
-            self._rows = 0
-        elif self._rows == len(self._hist):
-            self._hist = np.vstack([self._hist, np.zeros_like(self._hist)])
-        self._hist[self._rows] = zin
-        self._rows += 1
-        nxt = self._FG @ zin
-        zin[:n] = nxt[:n]
+        n, k = s.n, self._k
+        row = self._buf[k]
+        row[n:n + s.n_raw] = raw
+        nxt = self._next
+        if isinstance(self._FG, np.ndarray):
+            np.dot(self._FG, row, out=nxt)
+        else:
+            nxt[:] = self._FG @ row
+        self._buf[k + 1, :n] = nxt[:n]
+        self._k = k + 1
         self._u = float(nxt[n])
         return self._u
 
     def internals(self) -> np.ndarray:
         """Values of ``internal_names`` at the last step (before it advanced the state)."""
-        return self._I @ self._hist[max(self._rows - 1, 0)]
+        return self._I @ (self._buf[self._k - 1] if self._k else self._last)
 
     def take_internals(self) -> np.ndarray:
         """Internals of every step since the last call, ``(steps, len(internal_names))``; clears them.
@@ -254,8 +278,12 @@ class Driver:
         One matrix product for a block of steps: how a recording run logs the driver's insides
         without paying a product per step.
         """
-        out = self._hist[: self._rows] @ self._I.T
-        if self._rows:
-            self._hist[0] = self._hist[self._rows - 1]     # internals() still sees the last step
-        self._rows = 0
+        k = self._k
+        out = self._buf[:k] @ self._I.T
+        if k:
+            self._last = self._buf[k - 1].copy()
+            tail = len(self._buf) - k
+            self._buf[:tail] = self._buf[k:]           # the current row and pre-drawn noise move up
+            self._k = 0
+            self._fill_noise(tail)
         return out

@@ -49,7 +49,7 @@ class ResultsSink:
     """
 
     def __init__(
-        self, path: str | os.PathLike[str], *, compression: str = "zstd", row_group_rows: int = 4096
+        self, path: str | os.PathLike[str], *, compression: str = "snappy", row_group_rows: int = 4096
     ) -> None:
         if int(row_group_rows) < 1:
             raise ValueError(f"ResultsSink: row_group_rows must be a positive integer, got {row_group_rows!r}")
