@@ -15,7 +15,16 @@ steering wheel] for the driver). Its value at ``t_k`` is ``Driver.output``, comp
 previous ``do_step`` (the driver's delays are at least one step), so the master's loop has no
 algebraic loop.
 
-Diagnostics (taken by the master in blocks, one row per communication step, stamped ``t_k``):
+Timing with ``substeps = m > 1`` (communication step ``h = dt / m``): the driver steps at the
+communication points ``t_j = j dt`` (every m-th), where ``Driver.step`` consumes the inputs of
+``t_j`` and returns ``u(j+1)``, the control of ``[t_j + dt, t_j + 2 dt)``. That value is kept
+pending and published by the last communication step of the driver step (the one ending at
+``t_j + dt``), so over ``[t_j, t_j + dt)`` the master sees ``u(j)``, exactly the zero-order hold
+of the sampled closed loop (``fmu_driver.model.closedloop``) whatever m is.
+
+Diagnostics (taken by the master in blocks, one row per communication step, stamped ``t_k``;
+over ``[t_j, t_j + dt)`` every row holds driver step j, whose ``control/output`` is the
+published ``u(j)``):
 the raw channels (``raw/<channel>``), the driver's internals (``percept/sensed|delayed|noisy/<channel>``,
 ``estimate/<signal>``, ``control/command`` (LQR, before the arms), ``control/output``) and the two
 running cost terms of Eq. (1): ``cost/error`` = (target - output)^2 and
@@ -114,7 +123,7 @@ class DriverComponent:
     # ---------------------------------------------------------------- protocol
     def setup(self, t0: float) -> None:
         self.driver.reset(self.seed)
-        self._u[0] = self.driver.output
+        self._u[0] = self._pending = self.driver.output
         self._in[:] = 0.0
         self._count = 0
         self._held = []
@@ -163,9 +172,12 @@ class DriverComponent:
                                f"dt / substeps = {self.h} s")
             self._h_ok = h
         if self._count == 0:
-            self._u[0] = self.driver.step(self._raw_channels())
+            # u(j+1) belongs to [t_j + dt, t_j + 2 dt): held back until this driver step ends
+            self._pending = self.driver.step(self._raw_channels())
             self._steps += 1
         self._count = (self._count + 1) % self.substeps
+        if self._count == 0:
+            self._u[0] = self._pending
         # between driver steps the output and the diagnostics are held
         self._held.append(self._steps)
 
