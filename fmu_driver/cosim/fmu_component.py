@@ -154,6 +154,20 @@ class FmuComponent:
         self.time = 0.0
 
     # ------------------------------------------------------------------ variables
+    @property
+    def direct_feedthrough(self) -> bool:
+        """Whether any output may depend on an input of the same instant.
+
+        From ``ModelStructure/Outputs``: an output without a ``dependencies`` list depends on
+        everything (FMI 2.0 Sec. 2.2.8, FMI 3.0 Sec. 2.4.8), so the answer is conservative.
+        """
+        md = self.model_description
+        for out in md.outputs:
+            deps = out.dependencies
+            if deps is None or any(d.causality == "input" for d in deps):
+                return True
+        return False
+
     def variable(self, name: str):
         """The fmpy ``ScalarVariable`` ``name``; unknown names list close matches and all variables."""
         try:

@@ -1,16 +1,23 @@
 """The fixed-step co-simulation master.
 
-Order of evaluation at every communication point ``t_k = t0 + k h`` (k = 0 .. N-1), the
-Jacobi scheme of FMI co-simulation (e.g. Gomes et al., "Co-simulation: a survey", ACM Computing
-Surveys 51(3), 2018, Sec. 3.2):
+Order of evaluation at every communication point ``t_k = t0 + k h`` (k = 0 .. N-1), a
+Gauss-Seidel scheme of FMI co-simulation ordered by direct feedthrough (Gomes et al.,
+"Co-simulation: a survey", ACM Computing Surveys 51(3), 2018, Sec. 3.2; FMI 2.0 Sec. 4.2.2:
+``getReal`` after ``setReal`` returns outputs that reflect the new inputs):
 
-1. **outputs** ``get`` from every component (their values at ``t_k``), in component order;
+1. **outputs at t_k**, components in *evaluation order*: a component without direct feedthrough
+   (``direct_feedthrough = False``: the driver, forcing functions) is read as it is; a component
+   with feedthrough (an FMU whose outputs depend on its inputs, e.g. a car's lateral
+   acceleration on the steering angle) first gets its connected inputs -- from components
+   earlier in the order, i.e. already at ``t_k`` -- and is then read. The evaluation order puts
+   components without feedthrough first, then the others sorted so that each comes after the
+   components feeding it; a cycle among components with feedthrough (an algebraic loop) is
+   broken by using the previous step's value of the later ones (Jacobi), with one warning line;
 2. **check**: every exchanged value finite, else :class:`FmuError` naming component, variable, t;
 3. **record** the outputs of time ``t_k``;
-4. **connections**: ``input = gain * output + offset`` for every connection;
-5. **inputs** ``set`` on every component that has connected inputs;
-6. **do_step(t_k, h)** on every component, in component order;
-7. **diagnostics**: components with a ``diagnostics`` list (e.g. the driver's percepts and
+4. **inputs** of the components without feedthrough, ``input = gain * output + offset``;
+5. **do_step(t_k, h)** on every component, in component order;
+6. **diagnostics**: components with a ``diagnostics`` list (e.g. the driver's percepts and
    estimates, which depend on the inputs of ``t_k``) keep them per step; the master takes them
    in blocks with ``take_diagnostics(names)`` (one row per step since the last call) just
    before each block goes to the sinks, into the rows ``t_k`` they belong to; diagnostics are
@@ -18,11 +25,11 @@ Surveys 51(3), 2018, Sec. 3.2):
    Sinks receive complete rows in blocks of ``chunk`` rows: exchanged outputs first, then
    diagnostics grouped per component.
 
-No component sees another's output of the same step before it is computed, so there is no
-algebraic loop to solve: the driver's output at ``t_k`` was computed in its ``do_step`` of the
-previous step from measurements up to ``t_{k-1}`` (its perceptual delays are at least one step),
-and the vehicle's outputs at ``t_k`` are its state at ``t_k``. The recorded rows are k = 0..N-1;
-the state reached at ``t0 + N h`` is not recorded.
+The driver--vehicle loop has no algebraic loop: the driver's output at ``t_k`` was computed in
+its ``do_step`` of the previous step (its perceptual delays are at least one step) and does not
+depend on its inputs at ``t_k``. This is the timing the driver's internal model assumes
+(``fmu_driver.model.closedloop``): the vehicle's outputs at ``t_k`` see the control ``u(k)``.
+The recorded rows are k = 0..N-1; the state reached at ``t0 + N h`` is not recorded.
 
 On an :class:`FmuError` (a failing ``do_step``, a non-finite signal) or ``KeyboardInterrupt`` the
 run stops at that step; the rows completed before it (0 .. k-1) are written to the sinks, every sink is closed with
@@ -233,12 +240,39 @@ class Master:
                 self._inputs.append((c, tuple(r[0] for r in rows),
                                      np.array([r[1] for r in rows], dtype=np.intp),
                                      gain, off, plain))
+        self._order = self._evaluation_order(targets)
         self.connections = list(connections)
         self.record_names = [n for n, _ in record]
         self.signals = [s if s.unit or not units.get(n) else
                         Signal(s.path, units[n], s.description, s.group) for n, s in record]
         self._rec_idx = np.array([pos[n] for n in self.record_names[:self._n_rec_out]],
                                  dtype=np.intp)
+
+    @staticmethod
+    def _feeds_through(c: Component) -> bool:
+        # FmuComponent answers from the model description; a component that does not say is
+        # read before its inputs are set, as in a Jacobi step
+        return bool(getattr(c, "direct_feedthrough", False))
+
+    def _evaluation_order(self, targets) -> list[Component]:
+        """Components without feedthrough first, then the others after the components feeding them."""
+        first = [c for c in self.components if not self._feeds_through(c)]
+        rest = [c for c in self.components if self._feeds_through(c)]
+        feeds = {c.name: {self.all_names[i].split(".", 1)[0] for _, i, _, _ in targets.get(c.name, [])}
+                 for c in rest}
+        done = {c.name for c in first}
+        order = list(first)
+        while rest:
+            ready = [c for c in rest if feeds[c.name] - {c.name} <= done]
+            if not ready:  # an algebraic loop: keep the given order for what is left (Jacobi)
+                print(f"warning: algebraic loop among {', '.join(c.name for c in rest)}; "
+                      f"using the previous step's outputs to break it", file=sys.stderr)
+                ready = rest[:1]
+            for c in ready:
+                order.append(c)
+                done.add(c.name)
+                rest.remove(c)
+        return order
 
     # ------------------------------------------------------------------ run
     def run(self, duration: float, t0: float = 0.0) -> RunResult:
@@ -276,18 +310,31 @@ class Master:
             for c in comps:
                 c.setup(t0)
             # bound methods and views, looked up once (the loop runs ~10^4-10^6 times)
-            gets = [(c.get, names, y[a:b]) for c, names, a, b in slices if b > a]
-            sets = [(c.set, names, idx, gain, off, plain) for c, names, idx, gain, off, plain in inputs]
+            slice_of = {c.name: (names, a, b) for c, names, a, b in slices}
+            input_of = {c.name: (c.set, names, idx, gain, off, plain)
+                        for c, names, idx, gain, off, plain in inputs}
+            phase1 = []      # (set-inputs-or-None, get, names, view) in evaluation order
+            for c in self._order:
+                names, a, b = slice_of[c.name]
+                pre = input_of.get(c.name) if self._feeds_through(c) else None
+                phase1.append((pre, c.get if b > a else None, names, y[a:b], zeros[a:b]))
+            phase2 = [input_of[c.name] for c in comps
+                      if c.name in input_of and not self._feeds_through(c)]
             steps_ = [c.do_step for c in comps]
             take = np.take
             for k in range(n):
                 t = float(times[k])
-                for get, names, view in gets:
-                    view[:] = get(names)
-                if y.dot(zeros) != 0.0:  # NaN or Inf anywhere (finite * 0 == 0)
-                    self._raise_nonfinite(y, t)
+                for pre, get, names, view, zview in phase1:
+                    if pre is not None:
+                        set_, inames, idx, gain, off, plain = pre
+                        u = y.take(idx)
+                        set_(inames, u if plain else u * gain + off)
+                    if get is not None:
+                        view[:] = get(names)
+                        if view.dot(zview) != 0.0:  # NaN or Inf (finite * 0 == 0), before it is passed on
+                            self._raise_nonfinite(y, t)
                 take(y, rec_idx, out=rec[k, :n_out])
-                for set_, names, idx, gain, off, plain in sets:
+                for set_, names, idx, gain, off, plain in phase2:
                     u = y.take(idx)
                     set_(names, u if plain else u * gain + off)
                 for do_step in steps_:

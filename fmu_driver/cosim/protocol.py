@@ -28,6 +28,9 @@ class Component(Protocol):
     """A stepping participant of the co-simulation."""
 
     name: str
+    #: outputs depend on the inputs of the same instant (FMI "direct feedthrough"); the master
+    #: then sets this component's inputs before reading it. Absent means False (read first).
+    direct_feedthrough: bool
     inputs: Sequence[Variable]
     outputs: Sequence[Variable]
     parameters: Sequence[Variable]
