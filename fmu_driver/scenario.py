@@ -293,7 +293,13 @@ def _linear_internal(sc: Scenario, vehicle, conns: dict[str, tuple[str, float, f
         raise ScenarioError(sc.file, key, str(err)) from None
 
 
+def _forcing_off(sc: Scenario, which: str) -> bool:
+    """Pilot task: ``which`` (target / disturbance) is absent, ``"none"`` or scaled by 0."""
+    return sc.task[which] == "none" or sc.task[f"{which}_scale"] == 0.0
+
+
 def _task_forcing_pilot(sc: Scenario):
+    """The pilot's ``(f_t, f_d)`` signals, ``None`` for one that is off (:func:`_forcing_off`)."""
     from .forcing import Multisine, zaal2009a
 
     t = sc.task
@@ -301,7 +307,9 @@ def _task_forcing_pilot(sc: Scenario):
     out = {}
     for which, default in (("target", zt), ("disturbance", zd)):
         kind = t[which]
-        if kind == "zaal2009a":
+        if _forcing_off(sc, which):
+            out[which] = None
+        elif kind == "zaal2009a":
             out[which] = default
         elif kind == "multisine":
             ms = t[f"{which}_multisine"]
@@ -367,9 +375,13 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
     try:
         if kind == "pilot":
             ft, fd = _task_forcing_pilot(sc)
-            ref = PilotTask.zaal2009a(target_scale=sc.task["target_scale"] or 1.0,
-                                      disturbance_scale=sc.task["disturbance_scale"] or 1.0,
+            # scales pass through (0 = that forcing off, negative rejected by the schema); the
+            # driver's forcing model has no power where the task has no forcing: W = 0
+            ref = PilotTask.zaal2009a(target_scale=sc.task["target_scale"],
+                                      disturbance_scale=sc.task["disturbance_scale"],
                                       motion=sc.driver["motion"])
+            W_t = 0.0 if _forcing_off(sc, "target") else ref.W_t
+            W_d = 0.0 if _forcing_off(sc, "disturbance") else ref.W_d
             defaults = {"driver.f_t": "task.f_t", "driver.theta": "vehicle.theta",
                         "vehicle.u": "driver.u", "vehicle.f_d": "task.f_d"}
             if sc.driver["motion"]:
@@ -386,8 +398,8 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
                 # rounding leaves ~1e-15 leading numerator terms: drop them (relative degree)
                 lead = np.argmax(np.abs(num) > 1e-10 * np.abs(num).max()) if np.any(num) else 0
                 Hc = control.tf(num[lead:], den)
-            task = ref if Hc is None else PilotTask(Hc, ref.ft_shaping, ref.fd_shaping, ref.W_t,
-                                                   ref.W_d, motion=sc.driver["motion"])
+            task = PilotTask(ref.Hc if Hc is None else Hc, ref.ft_shaping, ref.fd_shaping, W_t, W_d,
+                             motion=sc.driver["motion"])
             forcing = ForcingComponent("task", {
                 "f_t": TimeSource(ft.value) if ft is not None else ZeroSource(),
                 "f_d": TimeSource(fd.value) if fd is not None else ZeroSource()}, h,

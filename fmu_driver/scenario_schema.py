@@ -147,9 +147,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
                       choices=("zaal2009a", "multisine", "none")),
         "disturbance": Key("str", "zaal2009a", "", "Pilot: disturbance on the control, ``zaal2009a``, "
                            "``multisine`` or ``none``.", choices=("zaal2009a", "multisine", "none")),
-        "target_scale": Key("float", 1.0, "-", "Pilot: factor on the target amplitudes (a trial's "
-                            "power split).", non_negative),
-        "disturbance_scale": Key("float", 1.0, "-", "Pilot: factor on the disturbance amplitudes.",
+        "target_scale": Key("float", 1.0, "-", "Pilot: factor on the target amplitudes and on the "
+                            "driver's target intensity W_t (a trial's power split); 0 = no target, "
+                            "W_t = 0, as ``target = \"none\"``.", non_negative),
+        "disturbance_scale": Key("float", 1.0, "-", "Pilot: factor on the disturbance amplitudes and "
+                                 "on W_d; 0 = no disturbance, W_d = 0, as ``disturbance = \"none\"``.",
                                  non_negative),
         "path": Key("str", "iso3888", "", "Driving: target path ``iso3888`` (ISO 3888-1 double lane "
                     "change), ``straight`` or ``csv`` (waypoints, ``path_file``).",

@@ -57,6 +57,8 @@ def _doc(**changes):
     ({"connections__vehicle.u": 3}, r"\[connections.vehicle.u\] expected \"component.output\""),
     ({"connections__vehicle.u": {"source": "driver.u", "gian": 2}}, r"unknown key 'gian' \(did you mean 'gain'\?\)"),
     ({"task__target": "multisine"}, r"\[task.target_multisine\] missing"),
+    ({"task__target_scale": -0.5}, r"\[task.target_scale\] out of range: expected >= 0, got -0.5"),
+    ({"task__disturbance_scale": -1.0}, r"\[task.disturbance_scale\] out of range: expected >= 0"),
     ({"output__signals": "all"}, r"\[output.signals\] expected a list of strings"),
 ])
 def test_bad_scenario_keys(changes, message):
@@ -160,3 +162,54 @@ def test_vaf_definition():
     assert vaf(ref, 0.0 * ref) == pytest.approx(0.0)
     assert vaf(ref, ref + 0.1 * np.cos(np.linspace(0, 10, 500))) == pytest.approx(
         100 * (1 - np.var(0.1 * np.cos(np.linspace(0, 10, 500))) / np.var(ref)))
+
+
+@pytest.mark.parametrize("task, off", [
+    ({"target_scale": 0.0}, "target"), ({"target": "none"}, "target"),
+    ({"disturbance_scale": 0.0}, "disturbance"), ({"disturbance": "none"}, "disturbance"),
+])
+def test_pilot_forcing_off_means_zero_intensity(task, off):
+    """Scale 0 or "none": that forcing is zero and the driver's model of it has W = 0 (not the
+    default intensity); the run equals the closed loop of that design with the forcing zero."""
+    from fmu_driver.forcing import zaal2009a
+    from fmu_driver.model import PilotTask, simulate_closed_loop
+
+    full = PilotTask.zaal2009a()
+    setup = build(from_dict(_doc(task=task, run={"duration": 5.0}), ROOT / "x.toml"),
+                  noise=False, progress=False)
+    ds = setup.extra["design"]
+    on = "disturbance" if off == "target" else "target"
+    W = {"target": ds.task.W_t, "disturbance": ds.task.W_d}
+    W_full = {"target": full.W_t, "disturbance": full.W_d}
+    assert W[off] == 0.0 and W[on] == pytest.approx(W_full[on], rel=1e-12) and W[on] > 0
+    res = setup.master.run(5.0)
+    col = {"target": "task.f_t", "disturbance": "task.f_d"}
+    assert np.all(res[col[off]] == 0.0) and np.std(res[col[on]]) > 1e-3
+    t = 0.01 * np.arange(500)
+    ft, fd = zaal2009a()
+    f = {"target": ft.value(t), "disturbance": fd.value(t)}
+    f[off] = np.zeros_like(t)
+    ref = simulate_closed_loop(ds, f["target"], f["disturbance"])
+    np.testing.assert_allclose(res["vehicle.theta"], ref["x"], atol=1e-9, rtol=0)
+    # W = 0 changes the estimator: the Kalman gain differs from the default task's
+    ds_full = build(from_dict(_doc(run={"duration": 5.0}), ROOT / "x.toml"), noise=False,
+                    progress=False).extra["design"]
+    assert np.max(np.abs(ds.L - ds_full.L)) > 1e-3 * np.max(np.abs(ds_full.L))
+
+
+def test_pilot_scales_pass_through():
+    """A scale s multiplies the forcing amplitudes and the intensity W (Section 3.1: RMS-matched)."""
+    from fmu_driver.model import PilotTask
+
+    full = PilotTask.zaal2009a()
+    sc = from_dict(_doc(task={"target_scale": 0.5, "disturbance_scale": 2.0}, run={"duration": 1.0}),
+                   ROOT / "x.toml")
+    setup = build(sc, noise=False, progress=False)
+    task = setup.extra["design"].task
+    assert task.W_t == pytest.approx(0.5 * full.W_t, rel=1e-12)
+    assert task.W_d == pytest.approx(2.0 * full.W_d, rel=1e-12)
+    res = setup.master.run(1.0)
+    ref = build(from_dict(_doc(run={"duration": 1.0}), ROOT / "x.toml"), noise=False,
+                progress=False).master.run(1.0)
+    np.testing.assert_allclose(res["task.f_t"], 0.5 * ref["task.f_t"], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(res["task.f_d"], 2.0 * ref["task.f_d"], rtol=1e-12, atol=1e-15)
