@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FmuDriverError, ScenarioError
+from .identify.vaf import vaf  # Eq. (8): sums of squares, no mean removed
 from .scenario_schema import REQUIRED_SECTIONS, SCHEMA, TOP_LEVEL, check_table, did_you_mean
 
 #: Bundled FMU names (kept here so validation needs no build; checked against vehicle_fmus).
@@ -574,12 +575,6 @@ def _metadata(sc: Scenario, seed: int, noise: bool, params) -> dict[str, Any]:
 
 
 # ----------------------------------------------------------------------------- summary
-def vaf(reference: np.ndarray, model: np.ndarray) -> float:
-    """Variance accounted for [%], ``(1 - var(ref - model) / var(ref)) * 100`` (paper, Eq. (8))."""
-    reference, model = np.asarray(reference, float), np.asarray(model, float)
-    return float((1.0 - np.var(reference - model) / np.var(reference)) * 100.0)
-
-
 def read_reference(file: Path, key_file: Path) -> tuple[np.ndarray, np.ndarray, str]:
     """A two-column CSV ``time,<name>`` -> (t, values, name)."""
     try:
@@ -644,6 +639,9 @@ def summarize(setup: RunSetup, result) -> dict[str, Any]:
         f = f if f.is_absolute() else sc.file.parent / f
         tr, vr, name = read_reference(f, sc.file)
         ref = np.interp(t[keep], tr, vr)
-        out["vaf_percent"] = vaf(ref, u)
+        try:
+            out["vaf_percent"] = vaf(ref, u)
+        except FmuDriverError as err:  # e.g. a reference that is zero over the window
+            raise ScenarioError(sc.file, "run.reference_file", f"{f.name}: {err}") from None
         out["vaf_reference"] = f"{f.name}:{name}"
     return out

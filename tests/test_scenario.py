@@ -157,12 +157,37 @@ def test_low_friction_degrades_without_nan():
 
 
 def test_vaf_definition():
-    ref = np.sin(np.linspace(0, 10, 500))
-    assert vaf(ref, ref) == pytest.approx(100.0)
-    assert vaf(ref, 0.0 * ref) == pytest.approx(0.0)
-    assert vaf(ref, ref + 0.1 * np.cos(np.linspace(0, 10, 500))) == pytest.approx(
-        100 * (1 - np.var(0.1 * np.cos(np.linspace(0, 10, 500))) / np.var(ref)))
+    """The summary's VAF is Eq. (8): sums of squares about zero, not variances about the mean."""
+    t = 2 * np.pi * np.arange(400) / 400          # one whole period: sum sin = 0, sum sin^2 = N/2
+    ref = np.sin(t)
+    assert vaf(ref, ref) == pytest.approx(100.0, abs=1e-12)
+    assert vaf(ref, 0.0 * ref) == pytest.approx(0.0, abs=1e-12)
+    # a constant offset is an error: 1 - 0.01 / (0.5 + 0.01) = 98.04 %, np.var would say 100 %
+    assert vaf(ref + 0.1, ref) == pytest.approx(100 * (1 - 0.01 / 0.51), abs=1e-10)
+    # t in [0, 10]: mean sin^2 = 1/2 - sin(20)/40, mean sin = (1 - cos 10)/10 -> 98.09 %
+    t = np.linspace(0, 10, 500)
+    mean_sq = 0.5 - np.sin(20) / 40 + 0.2 * (1 - np.cos(10)) / 10 + 0.01
+    assert 100 * (1 - 0.01 / mean_sq) == pytest.approx(98.09, abs=0.005)
+    assert vaf(np.sin(t) + 0.1, np.sin(t)) == pytest.approx(100 * (1 - 0.01 / mean_sq), abs=0.01)
 
+
+
+def test_summary_vaf_is_eq8_over_the_window(tmp_path):
+    """summary's vaf_percent: Eq. (8) of the driver's u against the reference file, over the window."""
+    doc = _doc(run={"duration": 4.0, "analysis_window": 2.0, "noise": False})
+    res_setup = build(from_dict(doc, tmp_path / "a.toml"), progress=False)
+    res = res_setup.master.run(4.0)
+    u, t = res["driver.u"], res.time
+    ref_u = u + 0.1 * np.max(np.abs(u))                       # a constant offset: VAF < 100 %
+    csv = tmp_path / "ref.csv"
+    csv.write_text("time,u\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in zip(t, ref_u)))
+    doc["run"]["reference_file"] = "ref.csv"
+    setup = build(from_dict(doc, tmp_path / "a.toml"), progress=False)
+    s = summarize(setup, setup.master.run(4.0))
+    keep = t >= 2.0 - 0.005
+    m, p = ref_u[keep], u[keep]
+    want = 100 * (1 - np.sum((m - p) ** 2) / np.sum(m ** 2))
+    assert s["vaf_percent"] == pytest.approx(want, abs=1e-9) and s["vaf_percent"] < 99.9
 
 @pytest.mark.parametrize("task, off", [
     ({"target_scale": 0.0}, "target"), ({"target": "none"}, "target"),
