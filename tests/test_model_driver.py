@@ -205,3 +205,23 @@ def test_shaped_closed_loop_is_the_forcing_filter_in_front():
             H = frequency_response(d, [w], inputs=(name,), outputs=("u",))[0, 0, 0]
             sub = shaped[shaped.output_labels.index("u"), shaped.input_labels.index(white)]
             assert complex(sub(z)) == pytest.approx(H * Hs, rel=1e-8)
+
+
+def test_remnant_variance_converges_as_the_step_shrinks():
+    """Noise intensities are continuous-time: the control variance the noises cause (the model's
+    remnant) is the same at any dt. Without the 1/sqrt(dt) conversion it would scale with dt."""
+    import scipy.linalg
+
+    p = PILOT.replace(tau_vi=0.2, tau_ve=0.12)
+    var = []
+    for dt in (0.02, 0.01, 0.005):
+        d = design(pilot_task(), p, dt)
+        A, B, C, _, ins, outs = closed_loop_matrices(d)
+        std = np.concatenate([d.meas_std, d.proc_std[:1]])
+        Bn = B[:, 2:] * std                                  # the noise inputs v_*, w
+        P = scipy.linalg.solve_discrete_lyapunov(A, Bn @ Bn.T)
+        c = C[outs.index("u")]
+        var.append(c @ P @ c)
+    var = np.array(var)                         # measured: 3.519e-4, 3.424e-4, 3.403e-4
+    assert abs(var[2] - var[1]) < 0.5 * abs(var[1] - var[0])      # converging (first order)
+    assert abs(var[2] - var[1]) < 0.01 * var[2]                   # without 1/sqrt(dt): a factor 2

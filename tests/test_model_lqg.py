@@ -17,14 +17,22 @@ def pilot():
     return design(pilot_task(), PILOT, 0.01)
 
 
-def test_lqr_gain_equals_control_dlqr(pilot):
-    Cz, _ = pilot.plant.combo(pilot.task.cost)
-    K, _, _ = control.dlqr(pilot.plant.A, pilot.plant.B[:, :1], np.outer(Cz, Cz), [[PILOT.q_delta]])
-    np.testing.assert_allclose(pilot.K, K, rtol=1e-8, atol=1e-10 * np.abs(K).max())
+@pytest.fixture(scope="module")
+def preview():
+    return design(driving_task(), DRIVER, 0.02)
 
 
-def test_kalman_gain_equals_control_dlqe(pilot):
-    d = pilot
+@pytest.mark.parametrize("which", ["pilot", "preview"])
+def test_lqr_gain_equals_control_dlqr(which, request):
+    d = request.getfixturevalue(which)
+    Cz, _ = d.plant.combo(d.task.cost)
+    K, _, _ = control.dlqr(d.plant.A, d.plant.B[:, :1], np.outer(Cz, Cz), [[d.params.q_delta]])
+    np.testing.assert_allclose(d.K, K, rtol=1e-8, atol=1e-10 * np.abs(K).max())
+
+
+@pytest.mark.parametrize("which", ["pilot", "preview"])
+def test_kalman_gain_equals_control_dlqe(which, request):
+    d = request.getfixturevalue(which)
     L, P, _ = control.dlqe(d.A_X, d.G_X, d.C_X, np.diag(d.proc_std**2), np.diag(d.meas_std**2))
     np.testing.assert_allclose(d.P, P, rtol=1e-8, atol=1e-10 * np.abs(P).max())
     # python-control returns the predictor gain A L_f of our filtered gain L_f
@@ -45,8 +53,11 @@ def test_kbl_predictor_equals_kalman_on_full_delay_augmented_system(make, params
     fast, naive = design(task, params, dt), design(task, params, dt, predictor=False)
     assert fast.A_X.shape[0] < naive.A_X.shape[0]
     w = np.array([0.3, 1.0, 3.0, 8.0])
-    H1, H2 = frequency_response(fast, w), frequency_response(naive, w)
-    np.testing.assert_allclose(H1, H2, rtol=1e-7, atol=1e-9 * np.abs(H2).max())
+    ins = ("f_t", "f_d", *[f"v_{c.name}" for c in task.channels], "w")     # forcing and every noise
+    H1 = frequency_response(fast, w, inputs=ins, outputs=("u", "e"))
+    H2 = frequency_response(naive, w, inputs=ins, outputs=("u", "e"))
+    for j in range(len(ins)):
+        np.testing.assert_allclose(H1[:, j], H2[:, j], rtol=1e-7, atol=1e-8 * np.abs(H2[:, j]).max())
 
 
 def test_plant_assembly_equals_control_interconnect():
@@ -167,3 +178,30 @@ def test_design_where_the_qz_reordering_fails():
     assert np.abs(res).max() < 1e-9 * np.abs(P).max()
     assert np.abs(np.linalg.eigvals(A - A @ d.L @ C)).max() < 1.0       # stabilising
     assert np.abs(np.linalg.eigvals(closed_loop_matrices(d)[0])).max() < 1.0
+
+
+def test_forcing_intensities_do_not_depend_on_the_fast_poles():
+    """W_t, W_d (Sec. 3.1, RMS-matched) barely move with omega_c; nor does the response below 2 rad/s.
+
+    Above that it does (13% at 6 rad/s for omega_c 40 -> 80): Hf^2 has a flat tail, so the fast
+    poles are part of the driver's belief about the forcing spectrum (see tasks.OMEGA_C).
+    """
+    tasks = [PilotTask.zaal2009a(omega_c=wc) for wc in (40.0, 80.0, 160.0)]
+    W_d = np.array([t.W_d for t in tasks])
+    W_t = np.array([t.W_t for t in tasks])
+    assert np.ptp(W_d) / W_d.mean() < 0.03 and np.ptp(W_t) / W_t.mean() < 0.05
+    H = [frequency_response(design(t, PILOT, 0.01), [0.5, 1.0, 2.0], inputs=("f_t", "f_d"), outputs=("u",))
+         for t in tasks[:2]]
+    assert np.abs(H[0] - H[1]).max() < 0.02 * np.abs(H[0]).max()
+
+
+def test_non_stabilising_riccati_solution_is_rejected():
+    """A cost blind to a marginal mode: the DARE has a solution, but not a stabilising one."""
+    from fmu_driver.model.lqg import solve_dare
+
+    A, B = np.diag([1.0, 0.5]), np.array([[1.0], [1.0]])
+    with pytest.raises(ModelError, match="no stabilising solution"):
+        solve_dare(A, B, np.diag([0.0, 1.0]), np.eye(1), "LQR")
+    X = solve_dare(A, B, np.diag([1e-6, 1.0]), np.eye(1), "LQR")       # tiny but non-zero weight
+    K = np.linalg.solve(np.eye(1) + B.T @ X @ B, B.T @ X @ A)
+    assert np.abs(np.linalg.eigvals(A - B @ K)).max() < 1.0

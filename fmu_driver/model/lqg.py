@@ -123,12 +123,20 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
 
 def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what: str) -> np.ndarray:
     """Stabilising DARE solution: :func:`dare_doubling` (about 2x faster than QZ here, and robust
-    where QZ reordering fails), checked by its residual, else ``scipy.linalg.solve_discrete_are``."""
+    where QZ reordering fails), else ``scipy.linalg.solve_discrete_are``.
+
+    A solution is accepted only if its residual is small relative to ``X`` and ``Q`` and it is
+    stabilising: ``A - B K`` with ``K = (R + B'XB)^-1 B'XA`` has every eigenvalue inside the unit
+    circle (a cost blind to a marginal mode has a non-stabilising solution only).
+    """
     def residual_ok(X):
         if not np.all(np.isfinite(X)):
             return False
-        res = A.T @ X @ A - X + Q - A.T @ X @ B @ np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
-        return np.abs(res).max() <= 1e-9 * max(1.0, np.abs(X).max(), np.abs(Q).max())
+        K = np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
+        res = A.T @ X @ A - X + Q - A.T @ X @ B @ K
+        scale = max(np.abs(X).max(), np.abs(Q).max(), np.finfo(float).tiny)
+        return (np.abs(res).max() <= 1e-9 * scale
+                and np.abs(np.linalg.eigvals(A - B @ K)).max() < 1.0 - 1e-12)
 
     try:
         X = dare_doubling(A, B, Q, R)
@@ -142,7 +150,8 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what:
             return X
     except (ValueError, np.linalg.LinAlgError):
         pass
-    raise ModelError(f"the {what} Riccati equation has no stabilising solution for these parameters")
+    raise ModelError(f"the {what} Riccati equation has no stabilising solution for these parameters "
+                     "(a marginal mode the cost or the noise does not reach?)")
 
 
 def _check_design_inputs(task, params: DriverParams, dt: float) -> None:
@@ -154,7 +163,7 @@ def _check_design_inputs(task, params: DriverParams, dt: float) -> None:
                              f"got {getattr(params, ch.noise)!r}")
 
 
-def _register_plan(task, taps, d):
+def _register_plan(task, taps, d, alias: bool = True):
     """Terms ``(channel, key, gain, lag)`` and register lengths ``{key: cells}`` of the cheaper plan.
 
     A key is a tuple of ``(signal, gain)`` pairs: the quantity a register delays. Plan A
@@ -162,7 +171,7 @@ def _register_plan(task, taps, d):
     replacing a delayed signal by an equal signal of the current state where the task has one.
     """
     plans = []
-    for by_signal in (False, True):
+    for by_signal in ((False, True) if alias else (False,)):
         terms, lengths = [], {}
         for c, (ch, (nc, f)) in enumerate(zip(task.channels, taps)):
             meas = tuple(task.measurement(ch))
@@ -203,7 +212,8 @@ def estimator_system(plant: Assembled, task, params: DriverParams, dt: float, pr
     taps = [delay_taps(getattr(params, ch.delay), dt, ch.delay) for ch in task.channels]
     d = min(n for n, _ in taps) if predictor else 0
     n = plant.n
-    terms, lengths = _register_plan(task, taps, d)
+    # the naive reference (predictor=False) delays every channel in full, with no aliasing
+    terms, lengths = _register_plan(task, taps, d, alias=predictor)
     nx = n + sum(lengths.values())
     A_X = np.zeros((nx, nx))
     A_X[:n, :n] = plant.A
@@ -244,6 +254,8 @@ def design(task, params: DriverParams, dt: float, predictor: bool = True) -> Dri
     plant = assemble(task.plant_blocks(params, dt), EXTERNALS)
     A, B = plant.A, plant.B[:, :1]
     Cz, Dz = plant.combo(task.cost)
+    if np.any(np.abs(Dz) > 0):
+        raise ModelError("the tracking error of Eq. (1) must not depend directly on the plant inputs")
     if not _unstable_modes_ok(A, B, transpose=False):
         raise ModelError("the internal plant is not stabilisable by the driver's input")
     A_X, B_X, G_X, C_X, d, taps = estimator_system(plant, task, params, dt, predictor)

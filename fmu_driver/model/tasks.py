@@ -34,7 +34,12 @@ from .plant import Block, Combo, shift_register
 
 OMEGA_C = 40.0
 """Corner frequency [rad/s] of the fast poles that make forcing shaping filters strictly
-proper (about twice the highest excited frequency of the Zaal et al. multisines, 17.6 rad/s)."""
+proper (about twice the highest excited frequency of the Zaal et al. multisines, 17.6 rad/s).
+
+It is part of the driver's belief about the forcing: ``Hf^2`` has a flat tail (gain 1/64 above
+~10 rad/s), so the modelled forcing keeps power up to ``omega_c``. The response below 2 rad/s moves
+< 1.2% for omega_c 40 -> 80, at 6 rad/s by 13%; pushing omega_c towards the Nyquist frequency makes
+the modelled pilot chase noise that the multisines do not have."""
 
 
 @dataclass(frozen=True)
@@ -197,19 +202,29 @@ class PilotTask(_Task):
         ``H_fd = Hf^2 / Ha`` with ``Hf = (1 + 0.1 s)/(1 + 0.8 s)`` (the json's note: the
         seed's Eqs. (6)-(7) lost the square), each made strictly proper by fast poles at
         ``omega_c`` (``H_ft`` one, ``H_fd`` three). ``W_t``, ``W_d`` are chosen as in
-        Section 3.1: the RMS of white noise through the shaping filter equals the RMS of
-        the multisine (tables scaled by ``target_scale``, ``disturbance_scale``; deg -> rad).
+        Section 3.1 -- the shaped white noise has the multisine's RMS (tables scaled by
+        ``target_scale``, ``disturbance_scale``; deg -> rad) -- with one deviation: ``f_d`` is
+        matched by its effect on the pitch angle, ``Ha f_d`` (whose spectrum is the target's,
+        Sec. 3.1), because ``Hf^2 / Ha`` is improper and the RMS of ``f_d`` itself would be set
+        by the arbitrary fast poles (``W_d`` changed 30x for ``omega_c`` 20 -> 160 rad/s).
         """
         data = json.loads(Path(json_path or data_file("zaal2009a.json")).read_text())
         ce = data["controlled_element"]
         Ha = control.tf(ce["num"], ce["den"])
         Hf = control.tf([0.1, 1.0], [0.8, 1.0])
         ff = data["forcing_functions"]
-        rms = {k: math.sqrt(0.5 * sum(math.radians(a) ** 2 for a in ff[k]["A"])) for k in ("target", "disturbance")}
+        w0 = ff["base_frequency_rad_s"]
+
+        def rms(table, through=None):
+            A = np.radians(np.asarray(table["A"], float))
+            if through is not None:
+                A = A * np.abs(through(1j * w0 * np.asarray(table["n"], float)))
+            return math.sqrt(0.5 * float(np.sum(A ** 2)))
+
         ft = strictly_proper(Hf * Hf, omega_c)
         fd = strictly_proper(control.minreal(Hf * Hf / Ha, verbose=False), omega_c)
-        W_t = target_scale * rms["target"] / h2_norm(ft)
-        W_d = disturbance_scale * rms["disturbance"] / h2_norm(fd)
+        W_t = target_scale * rms(ff["target"]) / h2_norm(ft)
+        W_d = disturbance_scale * rms(ff["disturbance"], Ha) / h2_norm(control.minreal(fd * Ha, verbose=False))
         return cls(Ha, ft, fd, W_t, W_d, motion=motion, omega_c=omega_c)
 
 
