@@ -211,7 +211,6 @@ class PilotTask(_Task):
         data = json.loads(Path(json_path or data_file("zaal2009a.json")).read_text())
         ce = data["controlled_element"]
         Ha = control.tf(ce["num"], ce["den"])
-        Hf = control.tf([0.1, 1.0], [0.8, 1.0])
         ff = data["forcing_functions"]
         w0 = ff["base_frequency_rad_s"]
 
@@ -221,11 +220,28 @@ class PilotTask(_Task):
                 A = A * np.abs(through(1j * w0 * np.asarray(table["n"], float)))
             return math.sqrt(0.5 * float(np.sum(A ** 2)))
 
+        return cls.delft(Ha, target_scale * rms(ff["target"]), disturbance_scale * rms(ff["disturbance"], Ha),
+                         motion=motion, omega_c=omega_c)
+
+    @classmethod
+    def delft(cls, Hc, target_rms: float, disturbance_rms_at_output: float, motion: bool = True,
+              omega_c: float = OMEGA_C) -> "PilotTask":
+        """A task with the Delft forcing design: ``H_ft = Hf^2``, ``H_fd = Hf^2 / Hc``, ``Hf = (1 + 0.1 s)/(1 + 0.8 s)``.
+
+        The disturbance's effect on the output, ``Hc f_d``, then has the target's spectrum
+        (Zaal et al. 2009a; the seed's Sec. 3.1). ``W_t`` and ``W_d`` make the shaped white noise's
+        RMS equal ``target_rms`` and ``disturbance_rms_at_output`` (the RMS of ``Hc f_d``): the
+        seed's rule, applied to the disturbance in the output domain because ``Hf^2 / Hc`` is
+        improper (see :meth:`zaal2009a`).
+        """
+        Hc = _tf(Hc)
+        Hf = control.tf([0.1, 1.0], [0.8, 1.0])
         ft = strictly_proper(Hf * Hf, omega_c)
-        fd = strictly_proper(control.minreal(Hf * Hf / Ha, verbose=False), omega_c)
-        W_t = target_scale * rms(ff["target"]) / h2_norm(ft)
-        W_d = disturbance_scale * rms(ff["disturbance"], Ha) / h2_norm(control.minreal(fd * Ha, verbose=False))
-        return cls(Ha, ft, fd, W_t, W_d, motion=motion, omega_c=omega_c)
+        fd = strictly_proper(control.minreal(Hf * Hf / Hc, verbose=False), omega_c)
+        W_t = target_rms / h2_norm(ft) if target_rms else 0.0
+        W_d = disturbance_rms_at_output / h2_norm(control.minreal(fd * Hc, verbose=False)) \
+            if disturbance_rms_at_output else 0.0
+        return cls(Hc, ft, fd, W_t, W_d, motion=motion, omega_c=omega_c)
 
 
 @dataclass(frozen=True)
