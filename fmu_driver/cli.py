@@ -24,7 +24,10 @@ from .errors import FmuDriverError  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fmu-driver", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="fmu-driver",
+        description="The Nash & Cole LQG driver/pilot model in co-simulation with vehicle FMUs, "
+                    "recorded to rerun; parameter identification from measured tracking data.")
     parser.add_argument("--version", action="version", version=f"fmu-driver {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     from . import commands
