@@ -125,15 +125,7 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
                                     f"missing; {which} = \"multisine\" needs the table")
     if driver["task"] == "driving" and task["path"] == "csv" and not task["path_file"]:
         raise ScenarioError(file, "task.path_file", "missing; path = \"csv\" needs it")
-    run = check_table(file, "run", doc["run"], SCHEMA["run"])
-    step = run["step"] or driver["dt"]
-    ratio = driver["dt"] / step
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ScenarioError(file, "run.step", f"out of range: expected the driver's dt = {driver['dt']} s "
-                            f"or an integer fraction of it, got {step} s")
-    if run["analysis_window"] > run["duration"]:
-        raise ScenarioError(file, "run.analysis_window", f"out of range: expected <= run.duration = "
-                            f"{run['duration']} s, got {run['analysis_window']} s")
+    run = _check_run(file, doc["run"], driver["dt"])
     output = check_table(file, "output", doc.get("output", {}), SCHEMA["output"])
     connections: dict[str, tuple[str, float, float]] = {}
     for target, spec in doc.get("connections", {}).items():
@@ -169,6 +161,51 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
         if spec.fmu not in BUNDLED and not Path(spec.fmu).is_absolute():
             spec.fmu = str((file.parent / spec.fmu).resolve())
     return Scenario(file, top.get("title", ""), vehicle, fmus, driver, task, connections, run, output)
+
+
+def _check_run(file: Path, table: dict, dt: float) -> dict[str, Any]:
+    """``[run]`` against the schema, then against each other and the driver's ``dt``."""
+    run = check_table(file, "run", table, SCHEMA["run"])
+    step = run["step"] or dt
+    ratio = dt / step
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ScenarioError(file, "run.step", f"out of range: expected the driver's dt = {dt} s "
+                            f"or an integer fraction of it, got {step} s")
+    if round(run["duration"] / step) < 1:  # the master runs round(duration / h) steps
+        raise ScenarioError(file, "run.duration", f"out of range: expected at least one "
+                            f"communication step ({step} s), got {run['duration']} s")
+    if run["analysis_window"] > run["duration"]:
+        raise ScenarioError(file, "run.analysis_window", f"out of range: expected <= run.duration = "
+                            f"{run['duration']} s, got {run['analysis_window']} s")
+    return run
+
+
+def override_run(sc: Scenario, *, duration: float | None = None, seed: int | None = None) -> list[str]:
+    """Replace ``[run]`` duration / seed (command-line values) and validate ``[run]`` again.
+
+    Bad values are the same one-line :class:`ScenarioError` as in the file, naming the key and
+    the option (e.g. ``[run.seed] out of range: expected >= 0, got -3 (--seed)``). An
+    ``analysis_window`` longer than an overridden duration (a short try of a long scenario) is
+    clamped to the duration, not an error; the returned notes say so (one line each).
+    """
+    table = dict(sc.run)
+    given = {k: v for k, v in (("duration", duration), ("seed", seed)) if v is not None}
+    table.update(given)
+    notes = []
+    d = table["duration"]
+    if "duration" in given and isinstance(d, (int, float)) and 0 < d < table["analysis_window"]:
+        notes.append(f"{sc.file}: [run.analysis_window] {table['analysis_window']} s is longer than "
+                     f"--duration {d} s: statistics over the whole run")
+        table["analysis_window"] = float(d)
+    try:
+        sc.run = _check_run(sc.file, table, sc.driver["dt"])
+    except ScenarioError as err:
+        key = err.key.split(".", 1)[-1]
+        if key in given:
+            message = str(err)[len(f"{err.file}: [{err.key}] "):]
+            raise ScenarioError(sc.file, err.key, f"{message} (--{key})") from None
+        raise
+    return notes
 
 
 def _model_file_shorthand(file: Path, table: dict) -> dict:
@@ -359,6 +396,8 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
     from .model import DriverParams, DrivingTask, PilotTask, SingleTrack, design, Driver
     from .record.sink import RunInfo
 
+    if seed is not None:  # the file's [run.seed] is checked by load; a caller's here
+        check_table(sc.file, "run", {**sc.run, "seed": seed}, SCHEMA["run"])
     seed = sc.run["seed"] if seed is None else seed
     noise = sc.run["noise"] if noise is None else noise
     h = sc.step

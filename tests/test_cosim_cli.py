@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.signal
 
 from fmu_driver.cli import main
-from fmu_driver.record.results import read_results, results_metadata
+from fmu_driver.record import read_results, read_scalar_series, results_metadata
 from test_cosim_lti_fmu import build_lti_fmu
 
+PITCH = Path(__file__).resolve().parents[1] / "scenarios" / "pitch_tracking.toml"
 HA_NUM = [-10.6189, -10.6189 * 0.9906]
 HA_DEN = [1.0, 2.7565, 7.6122, 0.0]
 
@@ -104,20 +106,69 @@ def test_fmu_failing_half_way_leaves_results_and_recording(tmp_path, foreign_fmu
     assert results_metadata(out / "results.parquet")["status"].startswith("vehicle: fmi3DoStep failed")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"].startswith("vehicle: fmi3DoStep failed") and summary["steps"] == 200
-    from rerun.chunk import RrdReader  # the recording up to the failure is readable
+    # the recording holds the same 200 rows as the results file (steps 0..199, t = 0..1.99 s)
+    series = read_scalar_series(out / "run.rrd")
+    for path in ("/vehicle/pitch_angle", "/driver/control/u", "/task/f_t"):
+        rec = series[path]
+        np.testing.assert_array_equal(rec.step, np.arange(200))
+        np.testing.assert_array_equal(rec.values, data[path])
+        np.testing.assert_allclose(rec.time_ns * 1e-9, data["time"], rtol=0, atol=1e-9)
 
-    assert RrdReader(str(out / "run.rrd")) is not None
+
+def test_fmu_failing_in_its_first_step(tmp_path, foreign_fmu, capsys):
+    """A failure before any step is complete: a summary with 0 steps, outputs that exist."""
+    f = _scenario(tmp_path, foreign_fmu, duration=1.0)
+    f.write_text(f.read_text().replace("[driver]\n", "[vehicle.start]\nfail_time = 0.0\n[driver]\n", 1))
+    out = tmp_path / "out"
+    assert main(["run", str(f), "--out", str(out), "--no-rerun"]) == 1
+    assert capsys.readouterr().err.count("\n") == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] == 0 and summary["status"].startswith("vehicle: fmi3DoStep failed at t=0 s")
+    assert summary["outputs"]["recording"] is None
+    assert len(read_results(summary["outputs"]["results"])["time"]) == 0
+
+
+@pytest.mark.parametrize("argv, key", [(["--seed", "-3"], r"\[run.seed\] out of range: expected >= 0, got -3 \(--seed\)"),
+                                       (["--duration", "0.001"], r"\[run.duration\] out of range: expected at least "
+                                                                 r"one communication step \(0.01 s\), got 0.001 s"),
+                                       (["--duration", "-2"], r"\[run.duration\] out of range: expected > 0 s")])
+def test_bad_overrides_are_one_line_and_write_nothing(tmp_path, capsys, argv, key):
+    import re
+
+    out = tmp_path / "p"
+    assert main(["run", str(PITCH), "--out", str(out), "--no-rerun", *argv]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and re.search(key, err[0]) and "pitch_tracking.toml" in err[0], err
+    assert not out.exists()
+
+
+def test_rerun_into_the_same_dir_keeps_no_stale_outputs(tmp_path, capsys):
+    out = tmp_path / "p"
+    assert main(["run", str(PITCH), "--out", str(out), "--duration", "0.5"]) == 0
+    assert (out / "run.rrd").exists()
+    (out / "notes.txt").write_text("mine")
+    assert main(["run", str(PITCH), "--out", str(out), "--duration", "0.3", "--no-rerun"]) == 0
+    assert not (out / "run.rrd").exists() and (out / "notes.txt").read_text() == "mine"
+    s = json.loads((out / "summary.json").read_text())
+    assert s["outputs"]["recording"] is None and s["steps"] == 30
+    assert len(read_results(out / "results.parquet")["time"]) == 30
+    assert "run.rrd" not in capsys.readouterr().out.splitlines()[-1]
 
 
 def test_run_overrides_and_inspect(tmp_path, capsys):
-    from pathlib import Path
-
-    pitch = Path(__file__).resolve().parents[1] / "scenarios" / "pitch_tracking.toml"
     out = tmp_path / "p"
-    assert main(["run", str(pitch), "--out", str(out), "--duration", "2", "--seed", "5",
+    assert main(["run", str(PITCH), "--out", str(out), "--duration", "2", "--seed", "5",
                  "--no-rerun"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["steps"] == 200 and not (out / "run.rrd").exists()
+    # the file's analysis_window (81.92 s) is clamped to --duration, and the note says so
+    captured = capsys.readouterr()
+    assert s["analysis_window_s"] == 2.0 and "(last 2.00 s)" in captured.out
+    assert captured.err.strip() == (f"note: {PITCH}: [run.analysis_window] 81.92 s is longer than "
+                                    f"--duration 2.0 s: statistics over the whole run")
+    data = read_results(out / "results.parquet")
+    e = data["/driver/percept/raw/e"]
+    assert s["rms_tracking_error_rad"] == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-12)
     assert main(["inspect", "aircraft_pitch"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert any(line.split()[:4] == ["theta", "output", "continuous", "Real"] and "rad" in line

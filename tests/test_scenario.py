@@ -43,6 +43,8 @@ def _doc(**changes):
     ({"vehical": {}}, r"unknown section or key 'vehical' \(did you mean 'vehicle'\?\)"),
     ({"run__duration": "90"}, r"\[run.duration\] expected a number, got str '90'"),
     ({"run__seed": 1.5}, r"\[run.seed\] expected an integer, got float 1.5"),
+    ({"run__seed": -3}, r"\[run.seed\] out of range: expected >= 0, got -3"),
+    ({"run__duration": 0.004}, r"\[run.duration\] out of range: expected at least one communication step"),
     ({"run__noise": 1}, r"\[run.noise\] expected true or false"),
     ({"run": KeyError}, r"\[run\] missing section"),
     ({"run__duration": KeyError}, r"\[run.duration\] missing; expected a number in s"),
@@ -172,7 +174,7 @@ def test_vaf_definition():
 
 
 
-def test_summary_vaf_is_eq8_over_the_window(tmp_path):
+def test_summary_vaf_is_eq8_over_the_window(tmp_path, capsys):
     """summary's vaf_percent: Eq. (8) of the driver's u against the reference file, over the window."""
     doc = _doc(run={"duration": 4.0, "analysis_window": 2.0, "noise": False})
     res_setup = build(from_dict(doc, tmp_path / "a.toml"), progress=False)
@@ -188,6 +190,12 @@ def test_summary_vaf_is_eq8_over_the_window(tmp_path):
     m, p = ref_u[keep], u[keep]
     want = 100 * (1 - np.sum((m - p) ** 2) / np.sum(m ** 2))
     assert s["vaf_percent"] == pytest.approx(want, abs=1e-9) and s["vaf_percent"] < 99.9
+    (tmp_path / "a.toml").write_text(
+        '[vehicle]\nfmu = "aircraft_pitch"\n[driver]\ntask = "pilot"\ndt = 0.01\n'
+        '[run]\nduration = 4.0\nanalysis_window = 2.0\nnoise = false\nreference_file = "ref.csv"\n')
+    assert main(["run", str(tmp_path / "a.toml"), "--out", str(tmp_path / "o"), "--no-rerun"]) == 0
+    printed = capsys.readouterr().out
+    assert f"VAF                  {want:.6g} %" in printed
 
 @pytest.mark.parametrize("task, off", [
     ({"target_scale": 0.0}, "target"), ({"target": "none"}, "target"),

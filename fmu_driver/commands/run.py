@@ -1,4 +1,13 @@
-"""``fmu-driver run FILE``: co-simulate a scenario, write results.parquet, run.rrd, summary.json."""
+"""``fmu-driver run FILE``: co-simulate a scenario, write results.parquet, run.rrd, summary.json.
+
+Outputs go to ``--out`` (default ``[output] dir``). A directory used before keeps nothing of
+the earlier run: once the scenario is built (bad input stops before the directory is touched),
+the files a run writes (``summary.json``, ``results.parquet`` and its ``.partial``, ``run.rrd``)
+are removed, then the run writes into the directory directly. Not a temporary directory moved
+into place at the end: a process killed by a crashing FMU would leave its rows where nobody
+looks. ``summary.json`` lists only the outputs that exist (``null`` for the others, e.g. when a
+run fails before its sinks are opened).
+"""
 
 from __future__ import annotations
 
@@ -8,14 +17,19 @@ from pathlib import Path
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "pitch_tracking.toml"
 
+#: Every file a run may write into its output directory (removed at the start of a run).
+OUTPUT_FILES = ("summary.json", "results.parquet", "results.parquet.partial", "run.rrd")
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("run", help="run a scenario (default: the bundled pitch-tracking task)",
                               description=__doc__.splitlines()[0])
     p.add_argument("file", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario .toml")
-    p.add_argument("--out", help="output directory (default: [output] dir)")
-    p.add_argument("--seed", type=int, help="seed of every random stream (default: [run] seed)")
-    p.add_argument("--duration", type=float, help="simulated time [s] (default: [run] duration)")
+    p.add_argument("--out", help="output directory (default: [output] dir); the outputs of an "
+                   "earlier run there are removed first")
+    p.add_argument("--seed", type=int, help="seed of every random stream, >= 0 (default: [run] seed)")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default: [run] duration); "
+                   "a longer [run] analysis_window is clamped to it")
     p.add_argument("--no-rerun", action="store_true", help="do not write/stream a rerun recording")
     p.add_argument("--no-noise", action="store_true", help="deterministic run (driver noise off)")
     p.add_argument("--spawn", action="store_true", help="stream to a newly spawned rerun viewer")
@@ -30,26 +44,32 @@ def out_dir(sc, override: str | None) -> Path:
     return Path(sc.output["dir"].replace("{stem}", sc.file.stem))
 
 
+def remove_outputs(out: Path) -> None:
+    """Delete the :data:`OUTPUT_FILES` an earlier run left in ``out`` (other files stay)."""
+    for name in OUTPUT_FILES:
+        (out / name).unlink(missing_ok=True)
+
+
 def handler(args) -> int:
-    from ..errors import FmuDriverError, ScenarioError
+    from ..errors import FmuDriverError
     from ..record.results import ResultsSink
-    from ..scenario import build, load, summarize
+    from ..scenario import build, load, override_run, summarize
 
     sc = load(args.file)
-    if args.duration is not None:
-        if not args.duration > 0:
-            raise ScenarioError(sc.file, "run.duration", f"--duration must be > 0 s, got {args.duration}")
-        sc.run["duration"] = args.duration
+    for note in override_run(sc, duration=args.duration, seed=args.seed):
+        print(f"note: {note}", file=sys.stderr)
     out = out_dir(sc, args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    sinks = [ResultsSink(out / "results.parquet")]
+    results, recording = out / "results.parquet", out / "run.rrd"
+    sinks = [ResultsSink(results)]
     if sc.output["rerun"] and not args.no_rerun:
         from ..record.rerun_sink import RerunSink
 
-        sinks.append(RerunSink(out / "run.rrd", spawn=args.spawn, connect_url=args.connect,
+        sinks.append(RerunSink(recording, spawn=args.spawn, connect_url=args.connect,
                                chunk_steps=sc.output["chunk"]))
-    setup = build(sc, seed=args.seed, noise=False if args.no_noise else None, sinks=sinks,
+    setup = build(sc, noise=False if args.no_noise else None, sinks=sinks,
                   progress=True if args.progress else None)
+    out.mkdir(parents=True, exist_ok=True)
+    remove_outputs(out)
     failure: BaseException | None = None
     try:
         result = setup.master.run(sc.run["duration"])
@@ -58,8 +78,8 @@ def handler(args) -> int:
         result = setup.master.partial_result()
     summary = summarize(setup, result) if result is not None and len(result.time) else \
         {"scenario": str(sc.file), "status": str(failure), "steps": 0}
-    summary["outputs"] = {"results": str(out / "results.parquet"),
-                          "recording": str(out / "run.rrd") if len(sinks) > 1 else None}
+    summary["outputs"] = {"results": str(results) if results.exists() else None,
+                          "recording": str(recording) if recording.exists() else None}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if failure is not None:
         raise failure
@@ -76,11 +96,11 @@ def _print_summary(s: dict, out: Path) -> None:
                        ("min_cone_clearance_m", "min cone clearance"),
                        ("rms_control_rad", "RMS control"), ("vaf_percent", "VAF")):
         if key in s:
-            unit = {"rad": "rad", "m": "m", "nt": "%"}[key.rsplit("_", 1)[1]]
+            unit = {"rad": "rad", "m": "m", "percent": "%"}[key.rsplit("_", 1)[1]]
             lines.append(f"  {label:20s} {s[key]:.6g} {unit}"
                          f"{' (last %.2f s)' % s['analysis_window_s'] if 'rms' in key else ''}")
     if "inside_lanes" in s:
         lines.append(f"  {'inside ISO lanes':20s} {'yes' if s['inside_lanes'] else 'NO'}")
-    lines.append(f"  written to {out}/ (summary.json, results.parquet"
-                 f"{', run.rrd' if s['outputs']['recording'] else ''})")
+    written = ["summary.json"] + [Path(p).name for p in s["outputs"].values() if p]
+    lines.append(f"  written to {out}/ ({', '.join(written)})")
     print("\n".join(lines), file=sys.stdout)
