@@ -38,10 +38,6 @@ def non_negative(v):
     return None if v >= 0 else ">= 0"
 
 
-def probability_window(v):
-    return None if v is None or v > 0 else "> 0 s (or omit the key for the whole run)"
-
-
 SECTIONS: dict[str, str] = {
     "scenario": "Top-level keys.",
     "vehicle": "The vehicle (or aircraft) FMU the driver controls.",

@@ -78,3 +78,21 @@ def test_pitch_scenario_with_substeps_equals_closed_loop(substeps):
     np.testing.assert_allclose(u[::substeps], ref["u"], atol=1e-9, rtol=0)
     # held over the driver step: u(j) at every communication point of [t_j, t_j + dt)
     np.testing.assert_array_equal(u.reshape(-1, substeps), np.repeat(u[::substeps, None], substeps, 1))
+
+
+def test_names_may_be_lists():
+    """set / take_diagnostics / ForcingComponent.get accept any sequence, not only tuples."""
+    from fmu_driver.cosim.forcing_component import ForcingComponent, TimeSource
+
+    d = design(pilot_task(), PILOT, 0.01)
+    comp = DriverComponent("driver", Driver(d, noise=False), substeps=1)
+    comp.setup(0.0)
+    comp.set(["f_t", "theta", "q"], np.array([0.01, 0.0, 0.0]))
+    comp.set(("f_t", "theta", "q"), np.array([0.01, 0.0, 0.0]))   # the cached tuple key agrees
+    comp.do_step(0.0, comp.h)
+    got = comp.take_diagnostics(["raw/e", "cost/error"])
+    np.testing.assert_allclose(got, [[0.01, 1e-4]], rtol=1e-12)
+    task = ForcingComponent("task", {"f_t": TimeSource(np.sin), "f_d": TimeSource(np.cos)}, 0.01)
+    task.setup(0.0)
+    np.testing.assert_array_equal(task.get(["f_d", "f_t"]), [1.0, 0.0])
+    np.testing.assert_array_equal(task.get(("f_d", "f_t")), [1.0, 0.0])

@@ -132,14 +132,15 @@ class DriverComponent:
         self._last_internals = np.zeros((1, len(self.driver.internal_names)))
 
     def set(self, names: Sequence[str], values: np.ndarray) -> None:
-        sel = self._sel.get(names)
+        key = names if type(names) is tuple else tuple(names)  # the master passes tuples
+        sel = self._sel.get(key)
         if sel is None:
             try:
                 sel = np.array([self._in_index[n] for n in names], dtype=np.intp)
             except KeyError as err:
                 raise FmuError(f"{self.name}: no input {err.args[0]!r}; inputs are: "
                                f"{', '.join(self._in_index)}") from None
-            self._sel[tuple(names)] = sel
+            self._sel[key] = sel
         self._in[sel] = values
 
     def get(self, names: Sequence[str]) -> np.ndarray:
@@ -189,13 +190,14 @@ class DriverComponent:
         ``cost/error = e^2`` (pilot ``e = f_t - theta``; driving ``e_0``, the path offset at the
         vehicle) and ``cost/effort = q_delta * command^2`` from its columns.
         """
-        sel = self._dsel.get(names)
+        key = names if type(names) is tuple else tuple(names)
+        sel = self._dsel.get(key)
         if sel is None:
             try:
                 sel = np.array([self._diag_index[n] for n in names], dtype=np.intp)
             except KeyError as err:
                 raise FmuError(f"{self.name}: no diagnostic {err.args[0]!r}") from None
-            self._dsel[tuple(names)] = sel
+            self._dsel[key] = sel
         # row 0: the last driver step of the previous block (held over a block boundary)
         rows = np.vstack([self._last_internals, self.driver.take_internals()])
         held = np.asarray(self._held, dtype=np.intp) - self._taken

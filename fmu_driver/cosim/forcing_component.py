@@ -70,8 +70,6 @@ class ForcingComponent:
         Samples computed per refill.
     """
 
-    direct_feedthrough = False  # outputs depend only on the state (see cosim.master)
-
     def __init__(self, name: str, sources: Mapping[str, object], h: float,
                  units: Mapping[str, str] | None = None, block: int = 4096) -> None:
         if not sources:
@@ -113,14 +111,15 @@ class ForcingComponent:
             raise FmuError(f"{self.name}: a forcing component has no inputs (got {list(names)})")
 
     def get(self, names: Sequence[str]) -> np.ndarray:
-        sel = self._sel.get(names)  # names is the master's cached tuple
+        key = names if type(names) is tuple else tuple(names)  # the master passes tuples
+        sel = self._sel.get(key)
         if sel is None:
             try:
                 sel = np.array([self._index[n] for n in names], dtype=np.intp)
             except KeyError as err:
                 raise FmuError(f"{self.name}: no output {err.args[0]!r}; outputs are: "
                                f"{', '.join(self._names)}") from None
-            self._sel[tuple(names)] = sel
+            self._sel[key] = sel
         return self._buf[self._k - self._k0].take(sel)
 
     def do_step(self, t: float, h: float) -> None:
