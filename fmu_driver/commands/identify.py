@@ -23,6 +23,7 @@ def _mapping(text: str | None) -> dict | None:
 
 def _fit_kwargs(args) -> dict:
     return dict(dt=args.dt, method=args.method, seed=args.seed, maxiter=args.maxiter, workers=args.workers,
+                popsize=args.popsize, n_polish=args.n_polish, polish_maxiter=args.polish_maxiter,
                 progress=(lambda line: print(line, file=sys.stderr)) if not args.quiet else None)
 
 
@@ -53,24 +54,69 @@ def _run_data(args) -> dict:
 
 
 def _run_pitch(args) -> dict:
-    from ..identify.fit import PILOT_MOTION, FitCase, ParamSpace, fit
+    import time
+
+    from ..identify.fit import PILOT_MOTION, FitCase, ParamSpace, evaluate, fit
     from ..identify.pitch_experiment import build_trial
     from ..model import PilotTask
 
+    t0 = time.perf_counter()
     trials = [build_trial(i) for i in args.trials]
     cases = [FitCase(PilotTask.zaal2009a(t.target_scale, t.disturbance_scale, motion=True), t.data, name=f"trial {t.number}") for t in trials]
     space = ParamSpace(PILOT_MOTION)
-    report = {"assumptions": "see fmu_driver.identify.pitch_experiment (power split and pilot table are ASSUMED)", "trials": []}
+    report = {"assumptions": "see fmu_driver.identify.pitch_experiment (power split and pilot table are ASSUMED)",
+              "settings": {k: getattr(args, k) for k in ("seed", "maxiter", "popsize", "n_polish", "polish_maxiter", "workers", "method")},
+              "trials": []}
+    per_trial = []
     for t, c in zip(trials, cases):
+        if not args.quiet:
+            print(f"-- trial {t.number}", file=sys.stderr)
         r = fit([c], space, **_fit_kwargs(args))
+        per_trial.append(r.params)
         report["trials"].append({"trial": t.number, "target_fraction": t.target_fraction, **r.to_dict()})
     if args.fixed_set:
-        report["fixed_set"] = fit(cases, space, **_fit_kwargs(args)).to_dict()
+        if not args.quiet:
+            print("-- fixed set (DE population seeded with the per-trial optima)", file=sys.stderr)
+        fs = fit(cases, space, x0=per_trial, **_fit_kwargs(args))
+        report["fixed_set"] = fs.to_dict()
+    report["wall_seconds"] = time.perf_counter() - t0
+    if args.figures:
+        from ..identify import figures
+        from ..model import DriverParams
+
+        out = Path(args.figures)
+        out.mkdir(parents=True, exist_ok=True)
+        figures.figure6(report, out / "figure6_vaf.png")
+        figures.figure8(report, out / "figure8_params.png")
+        vafs = [t["vaf"][0] for t in report["trials"]]
+        pick = sorted({int(max(range(len(vafs)), key=vafs.__getitem__)), int(min(range(len(vafs)), key=vafs.__getitem__))})
+        u_exp, u_mod = {}, {}
+        for i in pick:
+            p = DriverParams.from_dict(report["trials"][i]["params"])
+            _, _, us = evaluate([cases[i]], p, args.dt, "time")
+            u_exp[trials[i].number], u_mod[trials[i].number] = cases[i].u_win, us[0]
+        tw = cases[0].data.t[-cases[0].n_win:]
+        figures.figure7(tw, u_exp, u_mod, out / "figure7_signals.png")
     return report
 
 
+def _run_ae2224i(args) -> dict:
+    from ..datasets import data_dir
+    from ..identify import ae2224i
+
+    folder = Path(args.files[0]) if args.files else data_dir() / "ae2224i"
+    kw = _fit_kwargs(args)
+    progress = kw.pop("progress")
+    rows = ae2224i.compare(folder, args.subjects, args.conditions, args.single_runs, lqg=not args.baseline_only,
+                           fit_kwargs={**kw, "progress": None}, progress=progress)
+    if args.table:
+        Path(args.table).write_text(ae2224i.markdown(rows) + "\n")
+    return {"settings": {k: getattr(args, k) for k in ("seed", "maxiter", "popsize", "n_polish", "polish_maxiter", "workers")}, "rows": rows}
+
+
 def _handler(args) -> int:
-    report = _run_pitch(args) if args.what == "pitch" else _run_data(args)
+    runner = {"pitch": _run_pitch, "data": _run_data, "ae2224i": _run_ae2224i}[args.what]
+    report = runner(args)
     text = json.dumps(report, indent=1, default=float)
     if args.out:
         Path(args.out).write_text(text + "\n")
@@ -88,8 +134,9 @@ def _trials(text: str) -> list[int]:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("identify", help="identify driver-model parameters from tracking data (JSON out)")
-    p.add_argument("what", choices=["data", "pitch"], help="'data': fit files; 'pitch': the seed paper's replication")
-    p.add_argument("files", nargs="*", help="data files (.mat or .csv) for 'data'")
+    p.add_argument("what", choices=["data", "pitch", "ae2224i"],
+                   help="'data': fit files; 'pitch': the seed paper's replication; 'ae2224i': LQG vs quasi-linear on the AE2224-I data")
+    p.add_argument("files", nargs="*", help="data files (.mat or .csv) for 'data'; for 'ae2224i' optionally its folder")
     p.add_argument("--mapping", help="name=variable pairs, e.g. t=t,f_t=ft,f_d=fd,u=u,x=x (runs: u=u1+u2)")
     p.add_argument("--units", default="rad", choices=["rad", "deg"])
     p.add_argument("--window", type=float, default=81.92, help="compared window [s] (last part of each run)")
@@ -98,11 +145,19 @@ def register(subparsers) -> None:
     p.add_argument("--baseline-only", action="store_true", help="fit only the quasi-linear baseline")
     p.add_argument("--trials", type=_trials, default=list(range(1, 9)), help="pitch trials, e.g. 1-8 or 1,5,8")
     p.add_argument("--fixed-set", action="store_true", help="pitch: also fit one parameter set to all trials")
+    p.add_argument("--subjects", type=_trials, default=[1, 2, 3, 4], help="ae2224i: subjects, e.g. 1-4")
+    p.add_argument("--conditions", type=_trials, default=[1, 2, 3, 4, 5, 6], help="ae2224i: conditions, e.g. 1-6")
+    p.add_argument("--single-runs", type=_trials, default=[0], help="ae2224i: single runs (0-based) besides the average")
+    p.add_argument("--table", help="ae2224i: also write the Markdown VAF tables here")
     p.add_argument("--method", default="periodic", choices=["periodic", "time"])
     p.add_argument("--dt", type=float, default=0.01)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--maxiter", type=int, default=30, help="differential-evolution generations")
+    p.add_argument("--popsize", type=int, default=None, help="DE population multiplier (default: population ~100)")
+    p.add_argument("--n-polish", type=int, default=3, help="best distinct DE members polished (multi-start)")
+    p.add_argument("--polish-maxiter", type=int, default=60, help="L-BFGS-B iterations per polish")
     p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--figures", help="pitch: write the paper-style figures 6-8 (PNG) into this folder")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--out", help="write the JSON here (default stdout)")
     p.set_defaults(func=_handler)

@@ -202,6 +202,12 @@ def evaluate(cases: Sequence[FitCase], p: DriverParams, dt: float, method: str =
     return v, ve, us
 
 
+def _polish(job):
+    """One bounded L-BFGS-B polish (``fmincon`` of the paper); top level so a pool can run it."""
+    obj, start, box, maxiter = job
+    return minimize(obj, start, method="L-BFGS-B", bounds=box, options={"maxiter": maxiter, "eps": 1e-6})
+
+
 def fit(
     cases: Sequence[FitCase],
     space: ParamSpace,
@@ -215,7 +221,7 @@ def fit(
     workers: int = 1,
     n_polish: int = 3,
     polish_maxiter: int = 60,
-    x0: DriverParams | None = None,
+    x0: DriverParams | Sequence[DriverParams] | None = None,
     progress: Callable[[str], None] | None = print,
 ) -> FitResult:
     """Identify ``space.free`` on ``cases`` (one case: per-trial fit; several: a fixed set).
@@ -225,8 +231,10 @@ def fit(
     popsize : DE population multiplier; default so that the population is ~100 (the paper's GA).
     maxiter : DE generations at most; ``tol`` DE's relative convergence tolerance.
     workers : DE parallel workers (``-1``: all cores); evaluation is picklable.
-    n_polish : number of best distinct DE members polished by bounded L-BFGS-B.
-    x0 : optional known-good start, put into the initial population.
+    n_polish : number of best distinct DE members polished by bounded L-BFGS-B (in parallel
+        over ``workers`` processes).
+    x0 : optional known-good start(s), put into the initial population (e.g. the per-trial
+        optima as starts of a fixed-set fit).
     progress : called with one line per generation (generation, best mean VAF); None: silent.
 
     A fit that cannot converge is reported (``converged=False`` and the message), not raised.
@@ -250,10 +258,12 @@ def fit(
 
     init = "latinhypercube"
     if x0 is not None:
+        starts0 = [x0] if isinstance(x0, DriverParams) else list(x0)
         rng = np.random.default_rng(seed)
         lo, hi = np.array(box).T
         pop = lo + rng.uniform(size=(popsize * nfree, nfree)) * (hi - lo)
-        pop[0] = np.clip(space.to_vector(x0), lo, hi)
+        for i, p0 in enumerate(starts0[: pop.shape[0]]):
+            pop[i] = np.clip(space.to_vector(p0), lo, hi)
         init = pop
     de = differential_evolution(
         obj, box, seed=seed, popsize=popsize, maxiter=maxiter, tol=tol, polish=False, init=init,
@@ -271,8 +281,16 @@ def fit(
         if len(starts) >= n_polish:
             break
     best_x, best_f, msg, ok = de.x, float(de.fun), str(de.message), bool(de.success)
-    for s in starts:
-        res = minimize(obj, s, method="L-BFGS-B", bounds=box, options={"maxiter": polish_maxiter, "eps": 1e-6})
+    jobs = [(obj, s, box, polish_maxiter) for s in starts]
+    if workers != 1 and len(jobs) > 1:
+        import multiprocessing
+
+        n = len(jobs) if workers < 0 else min(workers, len(jobs))
+        with multiprocessing.get_context("fork").Pool(n) as pool:
+            polished = pool.map(_polish, jobs)
+    else:
+        polished = [_polish(j) for j in jobs]
+    for res in polished:
         nfev += int(res.nfev)
         if res.fun < best_f:
             best_x, best_f, msg, ok = res.x, float(res.fun), f"polish: {res.message}", bool(res.success) or ok
