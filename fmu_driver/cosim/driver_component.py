@@ -63,6 +63,8 @@ class DriverComponent:
         inputs at every ``substeps``-th communication point and holds its output in between.
     """
 
+    direct_feedthrough = False  # outputs depend only on the state (see cosim.master)
+
     def __init__(self, name: str, driver, path=None, seed: int | None = 0,
                  substeps: int = 1) -> None:
         self.name = name
