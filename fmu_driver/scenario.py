@@ -352,12 +352,19 @@ def _task_forcing_pilot(sc: Scenario):
         elif kind == "multisine":
             ms = t[f"{which}_multisine"]
             try:
-                out[which] = Multisine([int(n) for n in ms["n"]], ms["A"], ms["phi"], ms["w0"])
+                out[which] = Multisine([int(n) for n in ms["n"]], ms["A"], ms["phi"], ms["w0"]).scaled(
+                    t[f"{which}_scale"])
             except FmuDriverError as err:
                 raise ScenarioError(sc.file, f"task.{which}_multisine", str(err)) from None
         else:
             out[which] = None
     return out["target"], out["disturbance"]
+
+
+def _rms_through(ms, tf) -> float:
+    """RMS of the multisine ``ms`` after the transfer function ``tf`` (its steady state)."""
+    gain = np.abs(np.array([complex(tf(1j * w)) for w in ms.frequencies]))
+    return float(np.sqrt(0.5 * np.sum((np.asarray(ms.A) * gain) ** 2)))
 
 
 def _vehicle_params(sc: Scenario) -> dict[str, float]:
@@ -415,13 +422,6 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
     try:
         if kind == "pilot":
             ft, fd = _task_forcing_pilot(sc)
-            # scales pass through (0 = that forcing off, negative rejected by the schema); the
-            # driver's forcing model has no power where the task has no forcing: W = 0
-            ref = PilotTask.zaal2009a(target_scale=sc.task["target_scale"],
-                                      disturbance_scale=sc.task["disturbance_scale"],
-                                      motion=sc.driver["motion"])
-            W_t = 0.0 if _forcing_off(sc, "target") else ref.W_t
-            W_d = 0.0 if _forcing_off(sc, "disturbance") else ref.W_d
             defaults = {"driver.f_t": "task.f_t", "driver.theta": "vehicle.theta",
                         "vehicle.u": "driver.u", "vehicle.f_d": "task.f_d"}
             if sc.driver["motion"]:
@@ -438,8 +438,12 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
                 # rounding leaves ~1e-15 leading numerator terms: drop them (relative degree)
                 lead = np.argmax(np.abs(num) > 1e-10 * np.abs(num).max()) if np.any(num) else 0
                 Hc = control.tf(num[lead:], den)
-            task = PilotTask(ref.Hc if Hc is None else Hc, ref.ft_shaping, ref.fd_shaping, W_t, W_d,
-                             motion=sc.driver["motion"])
+            if Hc is None:
+                Hc = PilotTask.zaal2009a(motion=sc.driver["motion"]).Hc
+            # the driver's forcing model (Delft shaping) has the RMS of the forcing actually applied;
+            # a forcing that is off (scale 0 or "none") gives W = 0
+            task = PilotTask.delft(Hc, ft.rms() if ft is not None else 0.0,
+                                   _rms_through(fd, Hc) if fd is not None else 0.0, motion=sc.driver["motion"])
             forcing = ForcingComponent("task", {
                 "f_t": TimeSource(ft.value) if ft is not None else ZeroSource(),
                 "f_d": TimeSource(fd.value) if fd is not None else ZeroSource()}, h,

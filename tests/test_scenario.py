@@ -214,7 +214,8 @@ def test_pilot_forcing_off_means_zero_intensity(task, off):
     on = "disturbance" if off == "target" else "target"
     W = {"target": ds.task.W_t, "disturbance": ds.task.W_d}
     W_full = {"target": full.W_t, "disturbance": full.W_d}
-    assert W[off] == 0.0 and W[on] == pytest.approx(W_full[on], rel=1e-12) and W[on] > 0
+    # W_d is matched through the FMU's own Ha (K z = -10.51908234 vs the json's rounded -10.51908)
+    assert W[off] == 0.0 and W[on] == pytest.approx(W_full[on], rel=1e-6) and W[on] > 0
     res = setup.master.run(5.0)
     col = {"target": "task.f_t", "disturbance": "task.f_d"}
     assert np.all(res[col[off]] == 0.0) and np.std(res[col[on]]) > 1e-3
@@ -240,7 +241,7 @@ def test_pilot_scales_pass_through():
     setup = build(sc, noise=False, progress=False)
     task = setup.extra["design"].task
     assert task.W_t == pytest.approx(0.5 * full.W_t, rel=1e-12)
-    assert task.W_d == pytest.approx(2.0 * full.W_d, rel=1e-12)
+    assert task.W_d == pytest.approx(2.0 * full.W_d, rel=1e-6)   # through the FMU's own Ha
     res = setup.master.run(1.0)
     ref = build(from_dict(_doc(run={"duration": 1.0}), ROOT / "x.toml"), noise=False,
                 progress=False).master.run(1.0)
