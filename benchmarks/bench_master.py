@@ -1,4 +1,4 @@
-"""Master overhead: the 90 s pitch scenario (h = 0.01 s, rerun off, results file on) vs a bare
+"""Master overhead: the 90 s pitch scenario (h = 0.01 s, rerun off; with and without the results file) vs a bare
 fmpy loop over the same aircraft FMU with a trivial proportional controller, in one run.
 
 Usage: ``python benchmarks/bench_master.py [--repeat N]``. Prints a table (best of N, wall s).
@@ -52,9 +52,11 @@ def bare_fmpy_loop(fmu_path: str) -> float:
     return wall
 
 
-def scenario_run(out: Path) -> tuple[float, int]:
+def scenario_run(out: Path | None) -> tuple[float, int]:
+    """The scenario through the master; ``out``: also write results.parquet there."""
     sc = load(ROOT / "scenarios" / "pitch_tracking.toml")
-    setup = build(sc, sinks=[ResultsSink(out / "results.parquet")], progress=False)
+    sinks = [ResultsSink(out / "results.parquet")] if out is not None else []
+    setup = build(sc, sinks=sinks, progress=False)
     t0 = time.perf_counter()
     res = setup.master.run(DURATION)
     return time.perf_counter() - t0, len(res.names)
@@ -65,22 +67,24 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     fmu = str(vehicle_fmus.build("aircraft_pitch", "2.0"))
-    bare, scen = [], []
+    bare, scen, scen_file = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         n_sig = 0
         for i in range(args.repeat):
             bare.append(bare_fmpy_loop(fmu))
-            w, n_sig = scenario_run(Path(tmp) / str(i))
+            w, n_sig = scenario_run(None)
             scen.append(w)
-    b, s = min(bare), min(scen)
+            scen_file.append(scenario_run(Path(tmp) / str(i))[0])
+    b, s, sf = min(bare), min(scen), min(scen_file)
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
     print(f"| case | wall [s] (best of {args.repeat}) | per step [us] | ratio |")
     print("|---|---|---|---|")
-    print(f"| bare fmpy loop + P controller | {b:.3f} | {b / 9000 * 1e6:.1f} | 1.00 |")
-    print(f"| pitch scenario through Master ({n_sig} signals, results.parquet) | {s:.3f} | "
+    print(f"| bare fmpy loop + P controller (results kept in memory) | {b:.3f} | {b / 9000 * 1e6:.1f} | 1.00 |")
+    print(f"| pitch scenario through Master, LQG driver, {n_sig} signals kept in memory | {s:.3f} | "
           f"{s / 9000 * 1e6:.1f} | {s / b:.2f} |")
-    print(f"targets: ratio <= 3 -> {'met' if s / b <= 3 else 'NOT met'}; wall < 1 s -> "
-          f"{'met' if s < 1 else 'NOT met'}")
+    print(f"| same, also writing results.parquet | {sf:.3f} | {sf / 9000 * 1e6:.1f} | {sf / b:.2f} |")
+    print(f"targets (rerun off, in memory): ratio <= 3 -> {'met' if s / b <= 3 else 'NOT met'}; "
+          f"wall < 1 s -> {'met' if s < 1 else 'NOT met'}")
 
 
 if __name__ == "__main__":
