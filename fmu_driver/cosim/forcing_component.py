@@ -70,6 +70,8 @@ class ForcingComponent:
         Samples computed per refill.
     """
 
+    direct_feedthrough = False  # outputs depend only on the state (see cosim.master)
+
     def __init__(self, name: str, sources: Mapping[str, object], h: float,
                  units: Mapping[str, str] | None = None, block: int = 4096) -> None:
         if not sources:
