@@ -1,17 +1,26 @@
 """Wall time of one per-trial LQG fit and of the pitch replication, as ratios to one cost evaluation.
 
 Usage: python benchmarks/bench_identify.py [maxiter] [workers] [--full]
-  default: one per-trial fit (trial 5); --full: 8 per-trial fits + the fixed set.
-Reports: seconds per cost evaluation (periodic and time methods), fit wall time, evaluations,
-VAF, and the fit time in units of one evaluation.
+  default: one per-trial fit (trial 5); --full: 8 per-trial fits + the fixed set (seeded with the
+  per-trial optima, as ``fmu-driver identify pitch --fixed-set``).
+Settings are those of the replication: DE population ~100, ``maxiter`` generations (default 30),
+then a multi-start L-BFGS-B polish from the 2 best distinct DE members (one per worker).
+Targets (issue 6): one fit < 120 s, the whole replication < 900 s, on this 2-core machine.
+Prints a Markdown table: what, wall time / result, and the time in units of one evaluation.
 """
 
-import sys
-import time
+import os
 
-from fmu_driver.identify.fit import PILOT_MOTION, FitCase, ParamSpace, case_cost, fit
-from fmu_driver.identify.pitch_experiment import build_trial
-from fmu_driver.model import DriverParams, PilotTask
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: one BLAS thread (as the CLI)
+
+import sys  # noqa: E402
+import time  # noqa: E402
+
+from fmu_driver.identify.fit import PILOT_MOTION, FitCase, ParamSpace, case_cost, fit  # noqa: E402
+from fmu_driver.identify.pitch_experiment import build_trial  # noqa: E402
+from fmu_driver.model import DriverParams, PilotTask  # noqa: E402
+
+TARGET_ONE, TARGET_ALL = 120.0, 900.0
 
 
 def case_for(n):
@@ -20,8 +29,9 @@ def case_for(n):
 
 
 if __name__ == "__main__":
-    maxiter = int(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].isdigit() else 10
+    maxiter = int(sys.argv[1]) if len(sys.argv) > 1 and sys.argv[1].isdigit() else 30
     workers = int(sys.argv[2]) if len(sys.argv) > 2 and sys.argv[2].isdigit() else 2
+    kw = dict(maxiter=maxiter, workers=workers, n_polish=2, progress=None)
     c5 = case_for(5)
     p = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
     per = {}
@@ -30,16 +40,20 @@ if __name__ == "__main__":
         for _ in range(5):
             case_cost(c5, p, 0.01, m)
         per[m] = (time.perf_counter() - t0) / 5
-    print(f"| one cost evaluation, periodic | {per['periodic']*1e3:.0f} ms | 1.0 |")
-    print(f"| one cost evaluation, time (90 s dlsim) | {per['time']*1e3:.0f} ms | {per['time']/per['periodic']:.2f} |")
+    print(f"| what | wall time / result | x one evaluation |\n|---|---|---|")
+    print(f"| one cost evaluation, periodic | {per['periodic']*1e3:.1f} ms | 1.0 |")
+    print(f"| one cost evaluation, time (90 s dlsim) | {per['time']*1e3:.1f} ms | {per['time']/per['periodic']:.2f} |")
     cases = [case_for(i) for i in range(1, 9)] if "--full" in sys.argv else [c5]
-    total = 0.0
+    total, per_trial = 0.0, []
     for c in cases:
-        r = fit([c], ParamSpace(PILOT_MOTION), maxiter=maxiter, workers=workers, progress=None)
+        r = fit([c], ParamSpace(PILOT_MOTION), **kw)
         total += r.seconds
-        print(f"| per-trial fit {c.name} (DE {maxiter} gen, {workers} workers) | {r.seconds:.0f} s, {r.nfev} evals, VAF {r.vaf[0]:.1f} % | {r.seconds/per['periodic']:.0f} |")
+        per_trial.append(r.params)
+        ok = "meets" if r.seconds < TARGET_ONE else "MISSES"
+        print(f"| per-trial fit {c.name} (DE {maxiter} gen, {workers} workers) | {r.seconds:.0f} s, {r.nfev} evals, VAF {r.vaf[0]:.1f} % ({ok} < {TARGET_ONE:.0f} s) | {r.seconds/per['periodic']:.0f} |")
     if "--full" in sys.argv:
-        r = fit(cases, ParamSpace(PILOT_MOTION), maxiter=maxiter, workers=workers, progress=None)
+        r = fit(cases, ParamSpace(PILOT_MOTION), x0=per_trial, **kw)
         total += r.seconds
         print(f"| fixed set, 8 trials | {r.seconds:.0f} s, VAF {min(r.vaf):.1f}-{max(r.vaf):.1f} % | {r.seconds/per['periodic']:.0f} |")
-        print(f"| whole replication | {total:.0f} s | {total/per['periodic']:.0f} |")
+        ok = "meets" if total < TARGET_ALL else "MISSES"
+        print(f"| whole replication | {total:.0f} s ({ok} < {TARGET_ALL:.0f} s) | {total/per['periodic']:.0f} |")
