@@ -96,8 +96,8 @@ def test_stepping_driver_sinusoid_equals_closed_loop_frequency_response(omega, w
 
 def test_closed_loop_statespace_matches_its_frequency_response():
     d = design(pilot_task(), PILOT, DT)
-    cl = closed_loop(d)
-    H = frequency_response(d, [2.0], inputs=("f_t",), outputs=("e",))[0, 0, 0]
+    cl = Driver(d).closed_loop()
+    H = Driver(d).frequency_response([2.0], inputs=("f_t",), outputs=("e",))[0, 0, 0]
     sub = cl[cl.output_labels.index("e"), cl.input_labels.index("f_t")]
     assert complex(sub(np.exp(2.0j * DT))) == pytest.approx(H, rel=1e-9)
 

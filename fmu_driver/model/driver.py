@@ -202,6 +202,16 @@ class Driver:
     def raw_inputs(self) -> tuple[str, ...]:
         return self.design.raw_inputs
 
+    def closed_loop(self, shaped: bool = False):
+        """This driver in closed loop with its task's controlled element (``closedloop.closed_loop``)."""
+        from .closedloop import closed_loop
+        return closed_loop(self.design, shaped=shaped)
+
+    def frequency_response(self, omega, inputs=("f_t", "f_d"), outputs=("u", "e", "x")):
+        """Closed-loop frequency response at ``omega`` [rad/s] (``closedloop.frequency_response``)."""
+        from .closedloop import frequency_response
+        return frequency_response(self.design, omega, inputs, outputs)
+
     @property
     def internal_names(self) -> tuple[str, ...]:
         return self.system.internal_names
