@@ -60,6 +60,7 @@ def test_kbl_predictor_equals_kalman_on_full_delay_augmented_system(make, params
         np.testing.assert_allclose(H1[:, j], H2[:, j], rtol=1e-7, atol=1e-8 * np.abs(H2[:, j]).max())
 
 
+@pytest.mark.filterwarnings("ignore:Unused output")   # the canal's output is not needed here
 def test_plant_assembly_equals_control_interconnect():
     """The block assembler against python-control's own interconnection of the same blocks."""
     task = pilot_task()
