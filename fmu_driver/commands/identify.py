@@ -79,6 +79,8 @@ def _run_pitch(args) -> dict:
             print("-- fixed set (DE population seeded with the per-trial optima)", file=sys.stderr)
         fs = fit(cases, space, x0=per_trial, **_fit_kwargs(args))
         report["fixed_set"] = fs.to_dict()
+        if args.restart:
+            _restart_per_trial(args, cases, space, per_trial, fs.params, report)
     report["wall_seconds"] = time.perf_counter() - t0
     if args.figures:
         from ..identify import figures
@@ -114,6 +116,32 @@ def _run_ae2224i(args) -> dict:
     return {"settings": {k: getattr(args, k) for k in ("seed", "maxiter", "popsize", "n_polish", "polish_maxiter", "workers")}, "rows": rows}
 
 
+def _restart_per_trial(args, cases, space, per_trial, fixed, report) -> None:
+    """Restart each per-trial fit from the fixed set and its neighbours' optima; keep improvements."""
+    import time
+
+    from ..identify.fit import evaluate, repolish
+
+    t0 = time.perf_counter()
+    jobs, owner = [], []
+    for i, c in enumerate(cases):
+        starts = [("fixed set", fixed)] + [(f"trial {report['trials'][j]['trial']}", per_trial[j]) for j in (i - 1, i + 1) if 0 <= j < len(cases)]
+        for label, x in starts:
+            jobs.append(([c], space, x))
+            owner.append((i, label))
+    res = repolish(jobs, args.dt, method=args.method, polish_maxiter=args.polish_maxiter, workers=args.workers)
+    for (i, label), (p, cost) in zip(owner, res):
+        t = report["trials"][i]
+        if cost < t["cost"] - 1e-9:
+            v, ve, _ = evaluate([cases[i]], p, args.dt, args.method)
+            t.setdefault("de_result", {"vaf": t["vaf"], "params": t["params"]})
+            t.update(params=p.as_dict(), cost=cost, vaf=v, vaf_excited=ve, on_bound=space.on_bound(space.to_vector(p)), restarted_from=label)
+    report["restart_seconds"] = time.perf_counter() - t0
+    if not args.quiet:
+        print(f"restarts: {len(jobs)} polishes, {report['restart_seconds']:.1f} s; improved trials "
+              f"{[t['trial'] for t in report['trials'] if 'restarted_from' in t]}", file=sys.stderr)
+
+
 def _handler(args) -> int:
     runner = {"pitch": _run_pitch, "data": _run_data, "ae2224i": _run_ae2224i}[args.what]
     report = runner(args)
@@ -145,6 +173,8 @@ def register(subparsers) -> None:
     p.add_argument("--baseline-only", action="store_true", help="fit only the quasi-linear baseline")
     p.add_argument("--trials", type=_trials, default=list(range(1, 9)), help="pitch trials, e.g. 1-8 or 1,5,8")
     p.add_argument("--fixed-set", action="store_true", help="pitch: also fit one parameter set to all trials")
+    p.add_argument("--no-restart", dest="restart", action="store_false",
+                   help="pitch --fixed-set: do not restart the per-trial fits from the fixed set and neighbouring trials")
     p.add_argument("--subjects", type=_trials, default=[1, 2, 3, 4], help="ae2224i: subjects, e.g. 1-4")
     p.add_argument("--conditions", type=_trials, default=[1, 2, 3, 4, 5, 6], help="ae2224i: conditions, e.g. 1-6")
     p.add_argument("--single-runs", type=_trials, default=[0], help="ae2224i: single runs (0-based) besides the average")

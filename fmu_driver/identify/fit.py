@@ -25,7 +25,8 @@ Cost (output error, indirect identification, Ljung 1999)
 Search (as the paper: genetic algorithm with population 100, then ``fmincon``)
     ``scipy.optimize.differential_evolution`` (seeded, population ~100, ``polish=False``,
     optional ``workers``) in a transformed space (log10 of ``q_delta`` and the noise intensities,
-    linear delays and neuromuscular parameters), then bounded L-BFGS-B polishes from the best
+    linear delays and neuromuscular parameters), then bounded least-squares (trust-region
+    reflective, Gauss-Newton) polishes from the best
     ``n_polish`` distinct DE members (multi-start: the cost has local minima and weakly
     identifiable directions).  Parameters ending within 0.5 % of the search range of a bound are
     flagged: they are not identified by the data.
@@ -39,7 +40,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.optimize import differential_evolution, minimize
+from scipy.optimize import OptimizeResult, differential_evolution, least_squares
 
 from ..errors import DataError, ModelError
 from ..model import DriverParams, design, frequency_response, simulate_closed_loop
@@ -142,21 +143,30 @@ def predict(case: FitCase, p: DriverParams, dt: float, method: str = "periodic")
     return simulate_closed_loop(ds, f_t, f_d)["u"][-case.n_win:]
 
 
-def case_cost(case: FitCase, p: DriverParams, dt: float, method: str = "periodic") -> float:
-    """``SSE / sum u^2`` over the window (``1 - VAF/100``)."""
-    ds_cost = None
+def case_residuals(case: FitCase, p: DriverParams, dt: float, method: str = "periodic") -> np.ndarray:
+    """Real residual vector ``r`` with ``|r|^2 + c = SSE / sum u^2`` (``c``: the constant remnant term).
+
+    ``method="periodic"``: ``sqrt(2/N) (U_m(k) - U(k)) / sqrt(sum u^2)`` at the excited bins
+    (real and imaginary parts; Parseval, module docstring), ``c`` = remnant power off the bins;
+    ``method="time"``: ``(u_m - u) / sqrt(sum u^2)`` over the window, ``c = 0``.
+    """
     if method == "periodic":
         ds = design(case.task, p, dt)
         H = frequency_response(ds, case.omega, inputs=("f_t", "f_d"), outputs=("u",))
-        U = H[0, 0] * case.Ft + H[0, 1] * case.Fd
-        ds_cost = case.off_bins + 2.0 / case.n_win * float(np.sum(np.abs(case.Um - U) ** 2))
-    else:
-        ds_cost = float(np.sum((case.u_win - predict(case, p, dt, method)) ** 2))
-    return ds_cost / case.sumsq
+        e = (case.Um - H[0, 0] * case.Ft - H[0, 1] * case.Fd) * math.sqrt(2.0 / case.n_win / case.sumsq)
+        return np.r_[e.real, e.imag]
+    return (case.u_win - predict(case, p, dt, method)) / math.sqrt(case.sumsq)
+
+
+def case_cost(case: FitCase, p: DriverParams, dt: float, method: str = "periodic") -> float:
+    """``SSE / sum u^2`` over the window (``1 - VAF/100``)."""
+    r = case_residuals(case, p, dt, method)
+    const = case.off_bins / case.sumsq if method == "periodic" else 0.0
+    return const + float(r @ r)
 
 
 class Objective:
-    """Picklable cost ``J(v)`` over several cases (for DE ``workers``)."""
+    """Picklable cost ``J(v)`` over several cases (for DE ``workers``) and its residual vector."""
 
     def __init__(self, cases: Sequence[FitCase], space: ParamSpace, dt: float, method: str):
         self.cases, self.space, self.dt, self.method = list(cases), space, dt, method
@@ -169,6 +179,17 @@ class Objective:
         except (ModelError, np.linalg.LinAlgError, ValueError):
             return BAD_COST
         return J if np.isfinite(J) and J < BAD_COST else BAD_COST
+
+    def residuals(self, v) -> np.ndarray:
+        """Stacked residuals of all cases (``J = |r|^2 + const``); a rejected set gives a large vector."""
+        n = sum(2 * c.bins.size if self.method == "periodic" else c.n_win for c in self.cases)
+        try:
+            p = self.space.to_params(v)
+            with np.errstate(all="ignore"):
+                r = np.concatenate([case_residuals(c, p, self.dt, self.method) for c in self.cases])
+        except (ModelError, np.linalg.LinAlgError, ValueError):
+            return np.full(n, math.sqrt(BAD_COST / n))
+        return r if np.all(np.isfinite(r)) else np.full(n, math.sqrt(BAD_COST / n))
 
 
 @dataclass
@@ -203,9 +224,21 @@ def evaluate(cases: Sequence[FitCase], p: DriverParams, dt: float, method: str =
 
 
 def _polish(job):
-    """One bounded L-BFGS-B polish (``fmincon`` of the paper); top level so a pool can run it."""
+    """One bounded gradient polish (the paper's ``fmincon``); top level so a pool can run it.
+
+    Trust-region-reflective least squares on the residual vector (Gauss-Newton with bounds,
+    ``scipy.optimize.least_squares``; the Gauss-Newton step of Zaal et al.'s genetic maximum
+    likelihood).  It follows the cost's long flat valleys (weakly identifiable directions) far
+    better than L-BFGS-B on the scalar cost, whose default gradient tolerance stops there early.
+    ``maxiter`` is ``max_nfev`` (about the iterations; each also costs n finite-difference evaluations).
+    """
     obj, start, box, maxiter = job
-    return minimize(obj, start, method="L-BFGS-B", bounds=box, options={"maxiter": maxiter, "eps": 1e-6})
+    lo, hi = np.array(box).T
+    x0 = np.clip(start, lo, hi)
+    r = least_squares(obj.residuals, x0, bounds=(lo, hi), x_scale="jac", diff_step=1e-6,
+                      xtol=1e-10, ftol=1e-12, gtol=1e-12, max_nfev=maxiter)
+    fun = obj(r.x)
+    return OptimizeResult(x=r.x, fun=fun, nfev=int(r.nfev) + int(r.njev or 0) * len(x0), success=bool(r.success), message=str(r.message))
 
 
 def fit(
@@ -231,7 +264,7 @@ def fit(
     popsize : DE population multiplier; default so that the population is ~100 (the paper's GA).
     maxiter : DE generations at most; ``tol`` DE's relative convergence tolerance.
     workers : DE parallel workers (``-1``: all cores); evaluation is picklable.
-    n_polish : number of best distinct DE members polished by bounded L-BFGS-B (in parallel
+    n_polish : number of best distinct DE members polished by bounded least squares (in parallel
         over ``workers`` processes).
     x0 : optional known-good start(s), put into the initial population (e.g. the per-trial
         optima as starts of a fixed-set fit).
@@ -303,6 +336,26 @@ def fit(
     p = space.to_params(best_x)
     v, ve, _ = evaluate(cases, p, dt, method)
     return FitResult(p, best_f, v, ve, space.on_bound(best_x), nfev, time.perf_counter() - t0, ok, msg, history)
+
+
+def repolish(jobs: Sequence[tuple[Sequence[FitCase], ParamSpace, DriverParams]], dt: float = 0.01, *, method: str = "periodic",
+             polish_maxiter: int = 60, workers: int = 1) -> list[tuple[DriverParams, float]]:
+    """Bounded least-squares polishes (:func:`_polish`) from given starts (restarts), in parallel over ``workers``.
+
+    ``jobs``: ``(cases, space, start)`` triples; returns ``(params, cost)`` per job.  Used after a
+    fixed-set fit to restart each per-trial fit from the fixed set and from its neighbours' optima
+    (a per-trial fit can stop in a local minimum worse than the fixed set on that trial).
+    """
+    work = [(Objective(c, sp, dt, method), sp.to_vector(x), sp.box(), polish_maxiter) for c, sp, x in jobs]
+    if workers != 1 and len(work) > 1:
+        import multiprocessing
+
+        n = len(work) if workers < 0 else min(workers, len(work))
+        with multiprocessing.get_context("fork").Pool(n) as pool:
+            res = pool.map(_polish, work)
+    else:
+        res = [_polish(w) for w in work]
+    return [(sp.to_params(r.x), float(r.fun)) for (_, sp, _), r in zip(jobs, res)]
 
 
 def pilot_task_for(data: TrackingData, hc_num, hc_den, motion: bool):
