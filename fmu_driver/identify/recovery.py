@@ -22,11 +22,13 @@ from .fit import FitCase
 from .pitch_experiment import build_trial
 
 
-def model_case(params: DriverParams, trial: int = 5, dt: float = 0.01, noise_seed: int | None = None) -> FitCase:
+def model_case(params: DriverParams, trial: int = 5, dt: float = 0.01, noise_seed: int | None = None,
+               noise_scale: float = 1.0) -> FitCase:
     """A 90 s :class:`FitCase` on trial ``trial``'s forcing whose ``u`` is the LQG model's own output.
 
     ``noise_seed=None``: noise off; otherwise the model's noise inputs are driven by seeded white
-    noise (module docstring).
+    noise (module docstring), its standard deviations times ``noise_scale`` (1: the model's own
+    remnant level; < 1 a smaller remnant, for the bias-versus-remnant curve).
     """
     tr = build_trial(trial, dt=dt)
     task = PilotTask.zaal2009a(tr.target_scale, tr.disturbance_scale, motion=True)
@@ -39,7 +41,7 @@ def model_case(params: DriverParams, trial: int = 5, dt: float = 0.01, noise_see
         sys = closed_loop(ds)
         rng = np.random.default_rng(noise_seed)
         n = d.t.size
-        std = np.concatenate([np.asarray(ds.meas_std, float), np.asarray(ds.proc_std, float)[:1]])
+        std = noise_scale * np.concatenate([np.asarray(ds.meas_std, float), np.asarray(ds.proc_std, float)[:1]])
         names = list(sys.input_labels)
         if names[2:] != [f"v_{c.name}" for c in task.channels] + ["w"]:
             raise RuntimeError(f"closed_loop inputs changed: {names}")
@@ -47,6 +49,6 @@ def model_case(params: DriverParams, trial: int = 5, dt: float = 0.01, noise_see
         _, y, _ = scipy.signal.dlsim((sys.A, sys.B, sys.C, sys.D, dt), U)
         outs = list(sys.output_labels)
         u, x = y[:, outs.index("u")], y[:, outs.index("x")]
-    label = "model-generated" + ("" if noise_seed is None else f" (remnant, seed {noise_seed})")
+    label = "model-generated" + ("" if noise_seed is None else f" (remnant x{noise_scale:g}, seed {noise_seed})")
     data = TrackingData(label, d.t, d.f_t, d.f_d, u[:, None], x[:, None])
     return FitCase(task, data, name=label)
