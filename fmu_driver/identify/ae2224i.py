@@ -81,6 +81,12 @@ def _v(row: dict, model: str, key: str) -> float:
     return float(v[0] if isinstance(v, list) else v)
 
 
+def _mean(values: list[float]) -> float:
+    """Mean of the finite values (NaN when there are none, e.g. ``--baseline-only``)."""
+    v = [x for x in values if np.isfinite(x)]
+    return float(np.mean(v)) if v else float("nan")
+
+
 def markdown(rows: list[dict]) -> str:
     """Side-by-side VAF table (time domain and excited bins) and the means per condition and signal."""
     out = ["| subj | C | signal | Hc | QL VAF | LQG VAF | QL VAF exc | LQG VAF exc | LQG on bound |", "|---|---|---|---|---|---|---|---|---|"]
@@ -94,6 +100,6 @@ def markdown(rows: list[dict]) -> str:
             rc = [r for r in rows if r["condition"] == c and ((r["signal"] == "avg") == (kind == "avg"))]
             if not rc:
                 continue
-            m = lambda model, key: np.nanmean([_v(r, model, key) for r in rc])  # noqa: E731
+            m = lambda model, key: _mean([_v(r, model, key) for r in rc])  # noqa: E731
             out.append(f"| C{c} | {kind} | {len(rc)} | {m('ql', 'vaf'):.1f} | {m('lqg', 'vaf'):.1f} | {m('ql', 'vaf_excited'):.1f} | {m('lqg', 'vaf_excited'):.1f} |")
     return "\n".join(out)
