@@ -4,7 +4,7 @@ Usage: python benchmarks/bench_identify.py [maxiter] [workers] [--full]
   default: one per-trial fit (trial 5); --full: 8 per-trial fits + the fixed set (seeded with the
   per-trial optima, as ``fmu-driver identify pitch --fixed-set``).
 Settings are those of the replication: DE population ~100, ``maxiter`` generations (default 30),
-then a multi-start L-BFGS-B polish from the 2 best distinct DE members (one per worker).
+then a multi-start bounded least-squares polish from the 2 best distinct DE members (one per worker).
 Targets (issue 6): one fit < 120 s, the whole replication < 900 s, on this 2-core machine.
 Prints a Markdown table: what, wall time / result, and the time in units of one evaluation.
 """

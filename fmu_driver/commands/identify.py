@@ -185,7 +185,7 @@ def register(subparsers) -> None:
     p.add_argument("--maxiter", type=int, default=30, help="differential-evolution generations")
     p.add_argument("--popsize", type=int, default=None, help="DE population multiplier (default: population ~100)")
     p.add_argument("--n-polish", type=int, default=3, help="best distinct DE members polished (multi-start)")
-    p.add_argument("--polish-maxiter", type=int, default=60, help="L-BFGS-B iterations per polish")
+    p.add_argument("--polish-maxiter", type=int, default=60, help="least-squares polish: max function evaluations (about the iterations)")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--figures", help="pitch: write the paper-style figures 6-8 (PNG) into this folder")
     p.add_argument("--quiet", action="store_true")
