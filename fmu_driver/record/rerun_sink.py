@@ -189,9 +189,8 @@ class RerunSink:
             self._send_pose(step, time, values)
         self._last = (int(step[-1]), float(time[-1]))
         now = _time.monotonic()
-        wait = now - self._synced_at >= self.sync_every
-        self._flush(wait=wait)
-        if wait:
+        if now - self._synced_at >= self.sync_every:   # otherwise the writer thread catches up
+            self._flush(wait=True)
             self._synced_at = now
 
     def _flush(self, *, wait: bool = True) -> None:
