@@ -46,3 +46,16 @@ def test_fast_parameter_recovery():
     assert res.params.omega_nm == pytest.approx(TRUE.omega_nm, rel=0.02)
     assert abs(res.params.tau_vi - TRUE.tau_vi) < 0.005
     assert res.on_bound == []
+
+
+def test_rms_through_a_transfer_function_by_parseval():
+    """RMS of a periodic record after Hc: a sine of amplitude A at w through 4/s has RMS 4 A / (w sqrt 2)."""
+    import control
+
+    from fmu_driver.identify.fit import _rms_through
+
+    dt, n = 0.01, 8192
+    w = 2 * np.pi * 13 / (n * dt)
+    x = 0.3 * np.sin(w * dt * np.arange(n)) + 0.05
+    assert _rms_through(x - 0.05, dt) == pytest.approx(0.3 / np.sqrt(2), rel=1e-12)
+    assert _rms_through(x, dt, control.tf([4.0], [1.0, 0.0])) == pytest.approx(4 * 0.3 / (w * np.sqrt(2)), rel=1e-12)

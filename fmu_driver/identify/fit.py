@@ -359,23 +359,33 @@ def repolish(jobs: Sequence[tuple[Sequence[FitCase], ParamSpace, DriverParams]],
 
 
 def pilot_task_for(data: TrackingData, hc_num, hc_den, motion: bool):
-    """A ``PilotTask`` for measured data: Delft forcing shaping ``Hf^2`` (target) and ``Hf^2/Hc``
-    (disturbance, so its effect on x has the target's spectrum), ``Hf = (1 + 0.1 s)/(1 + 0.8 s)``
-    (zaal2009a.json; the AE2224-I data use the same multisine design), with ``W_t``, ``W_d`` set
-    as in the seed's Section 3.1: white noise through the shaping has the forcing's RMS.
-    ASSUMPTION for other data sets: the same shaping.
+    """A ``PilotTask`` for measured data with the Delft forcing design (``PilotTask.delft``).
+
+    ``Hf^2`` for the target, ``Hf^2/Hc`` for the disturbance (so its effect on x has the target's
+    spectrum), ``Hf = (1 + 0.1 s)/(1 + 0.8 s)`` (zaal2009a.json; the AE2224-I data use the same
+    multisine design); ``W_t``, ``W_d`` make the shaped noise's RMS that of the measured ``f_t`` and
+    of ``Hc f_d`` (Sec. 3.1, the disturbance matched in the output domain). ASSUMPTION for other
+    data sets: the same shaping.
     """
     import control
 
-    from ..model.lti import h2_norm, strictly_proper
-    from ..model.tasks import OMEGA_C
-
-    Hc = control.tf(list(hc_num), list(hc_den))
-    Hf = control.tf([0.1, 1.0], [0.8, 1.0])
-    ft = strictly_proper(Hf * Hf, OMEGA_C)
-    fd = strictly_proper(control.minreal(Hf * Hf / Hc, verbose=False), OMEGA_C)
-    W_t = float(np.std(data.f_t)) / h2_norm(ft)
-    W_d = float(np.std(data.f_d)) / h2_norm(fd)
     from ..model import PilotTask
 
-    return PilotTask(Hc, ft, fd, W_t, W_d, motion=motion)
+    Hc = control.tf(list(hc_num), list(hc_den))
+    return PilotTask.delft(Hc, _rms_through(data.f_t, data.dt), _rms_through(data.f_d, data.dt, Hc),
+                           motion=motion)
+
+
+def _rms_through(signal: np.ndarray, dt: float, tf=None) -> float:
+    """RMS of a periodic record (after ``tf``, by Parseval over its DFT bins; the mean bin is dropped)."""
+    x = np.asarray(signal, float)
+    n = x.size
+    X = np.fft.rfft(x)[1:]
+    if tf is not None:
+        w = 2 * np.pi * np.arange(1, X.size + 1) / (n * dt)
+        num, den = tf.num[0][0], tf.den[0][0]
+        X = X * np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    weight = np.full(X.size, 2.0)
+    if n % 2 == 0:
+        weight[-1] = 1.0                      # the Nyquist bin appears once
+    return float(np.sqrt(np.sum(weight * np.abs(X) ** 2)) / n)
