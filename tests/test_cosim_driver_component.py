@@ -70,7 +70,7 @@ def test_pitch_scenario_with_substeps_equals_closed_loop(substeps):
     setup = build(from_dict(doc, f), noise=False, progress=False)
     res = setup.master.run(20.0)
     t = dt * np.arange(2000)
-    ft, _ = zaal2009a()
+    ft, _ = zaal2009a(scale_target=doc["task"]["target_scale"])
     ref = simulate_closed_loop(setup.extra["design"], ft.value(t), np.zeros_like(t))
     assert np.std(ref["x"]) > 0.01
     theta, u = res["vehicle.theta"], res["driver.u"]

@@ -118,7 +118,7 @@ def test_pitch_scenario_through_master_equals_closed_loop():
     setup = build(sc, noise=False, progress=False)
     res = setup.master.run(sc.run["duration"])
     t = sc.step * np.arange(9000)
-    ft, fd = zaal2009a()
+    ft, fd = zaal2009a(scale_target=sc.task["target_scale"], scale_disturbance=sc.task["disturbance_scale"])
     ref = simulate_closed_loop(setup.extra["design"], ft.value(t), fd.value(t))
     assert np.std(ref["x"]) > 0.01
     np.testing.assert_allclose(res["vehicle.theta"], ref["x"], atol=1e-9, rtol=0)
