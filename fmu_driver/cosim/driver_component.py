@@ -39,7 +39,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import FmuError
-from .protocol import Variable
+from .protocol import NameSelector, Variable
 
 _PILOT_UNITS = {"f_t": "rad", "theta": "rad", "q": "rad/s"}
 _DRIVING_UNITS = {"x": "m", "y": "m", "psi": "rad", "r": "rad/s", "a_y": "m/s^2"}
@@ -94,21 +94,19 @@ class DriverComponent:
             raise FmuError(f"{name}: unknown task kind {self.kind!r}")
         self.path = path
         self.inputs = [Variable(n, units[n]) for n in names]
-        self._in_index = {n: i for i, n in enumerate(names)}
+        self._inputs = NameSelector(name, "input", names)
         self.outputs = [Variable(self.control_name, "rad")]
         self.parameters = [Variable(k) for k in ds.params.as_dict()]
         self.raw_names = raw
         diag = list(driver.internal_names) + ["cost/error", "cost/effort"]
         self.diagnostics = [Variable(n, self._unit(n)) for n in diag]
-        self._diag_index = {n: i for i, n in enumerate(diag)}
+        self._diags = NameSelector(name, "diagnostic", diag)
         self._command_row = list(driver.internal_names).index("control/command")
         self._error_row = list(driver.internal_names).index(f"raw/{raw[0]}")
         self._q_delta = float(ds.params.q_delta)
         self._raw = np.zeros(len(raw))
         self._u = np.zeros(1)
         self._in = np.zeros(len(names))
-        self._sel: dict[tuple[str, ...], np.ndarray] = {}
-        self._dsel: dict[tuple[str, ...], np.ndarray] = {}
         driver.keep_history = True
         self._held: list[int] = []   # per communication step since the last take: driver steps so far
 
@@ -134,15 +132,7 @@ class DriverComponent:
         self._last_internals = np.zeros((1, len(self.driver.internal_names)))
 
     def set(self, names: Sequence[str], values: np.ndarray) -> None:
-        key = names if type(names) is tuple else tuple(names)  # the master passes tuples
-        sel = self._sel.get(key)
-        if sel is None:
-            try:
-                sel = np.array([self._in_index[n] for n in names], dtype=np.intp)
-            except KeyError as err:
-                raise FmuError(f"{self.name}: no input {err.args[0]!r}; inputs are: "
-                               f"{', '.join(self._in_index)}") from None
-            self._sel[key] = sel
+        sel = self._inputs.select(names)
         self._in[sel] = values
 
     def get(self, names: Sequence[str]) -> np.ndarray:
@@ -192,14 +182,7 @@ class DriverComponent:
         ``cost/error = e^2`` (pilot ``e = f_t - theta``; driving ``e_0``, the path offset at the
         vehicle) and ``cost/effort = q_delta * command^2`` from its columns.
         """
-        key = names if type(names) is tuple else tuple(names)
-        sel = self._dsel.get(key)
-        if sel is None:
-            try:
-                sel = np.array([self._diag_index[n] for n in names], dtype=np.intp)
-            except KeyError as err:
-                raise FmuError(f"{self.name}: no diagnostic {err.args[0]!r}") from None
-            self._dsel[key] = sel
+        sel = self._diags.select(names)
         # row 0: the last driver step of the previous block (held over a block boundary)
         rows = np.vstack([self._last_internals, self.driver.take_internals()])
         held = np.asarray(self._held, dtype=np.intp) - self._taken

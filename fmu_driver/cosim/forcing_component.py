@@ -14,7 +14,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from ..errors import FmuError
-from .protocol import Variable
+from .protocol import NameSelector, Variable
 
 
 class TimeSource:
@@ -84,9 +84,8 @@ class ForcingComponent:
         self.inputs: list[Variable] = []
         self.outputs = [Variable(n, units.get(n, "")) for n in self._names]
         self.parameters: list[Variable] = []
-        self._index = {n: i for i, n in enumerate(self._names)}
+        self._outputs = NameSelector(name, "output", self._names)
         self._block = int(block)
-        self._sel: dict[tuple[str, ...], np.ndarray] = {}
         self.t0 = 0.0
 
     def setup(self, t0: float) -> None:
@@ -113,15 +112,7 @@ class ForcingComponent:
             raise FmuError(f"{self.name}: a forcing component has no inputs (got {list(names)})")
 
     def get(self, names: Sequence[str]) -> np.ndarray:
-        key = names if type(names) is tuple else tuple(names)  # the master passes tuples
-        sel = self._sel.get(key)
-        if sel is None:
-            try:
-                sel = np.array([self._index[n] for n in names], dtype=np.intp)
-            except KeyError as err:
-                raise FmuError(f"{self.name}: no output {err.args[0]!r}; outputs are: "
-                               f"{', '.join(self._names)}") from None
-            self._sel[key] = sel
+        sel = self._outputs.select(names)
         return self._buf[self._k - self._k0].take(sel)
 
     def do_step(self, t: float, h: float) -> None:

@@ -49,3 +49,31 @@ class Component(Protocol):
 
     def terminate(self) -> None:
         """Release resources; safe to call more than once and after a failure."""
+
+
+class NameSelector:
+    """Index arrays for name tuples of one component's variables, cached per tuple.
+
+    ``select(names)`` returns the positions of ``names`` in ``all_names`` (the master passes the
+    same tuple every step, so after the first call this is one dict lookup); an unknown name
+    raises :class:`fmu_driver.errors.FmuError` listing the valid ones.
+    """
+
+    def __init__(self, component: str, kind: str, all_names: Sequence[str]) -> None:
+        self.component, self.kind = component, kind
+        self.index = {n: i for i, n in enumerate(all_names)}
+        self._cache: dict[tuple[str, ...], np.ndarray] = {}
+
+    def select(self, names: Sequence[str]) -> np.ndarray:
+        key = names if type(names) is tuple else tuple(names)
+        sel = self._cache.get(key)
+        if sel is None:
+            from ..errors import FmuError
+
+            try:
+                sel = np.array([self.index[n] for n in key], dtype=np.intp)
+            except KeyError as err:
+                raise FmuError(f"{self.component}: no {self.kind} {err.args[0]!r}; {self.kind}s are: "
+                               f"{', '.join(self.index)}") from None
+            self._cache[key] = sel
+        return sel

@@ -314,15 +314,7 @@ def fit(
         if len(starts) >= n_polish:
             break
     best_x, best_f, msg, ok = de.x, float(de.fun), str(de.message), bool(de.success)
-    jobs = [(obj, s, box, polish_maxiter) for s in starts]
-    if workers != 1 and len(jobs) > 1:
-        import multiprocessing
-
-        n = len(jobs) if workers < 0 else min(workers, len(jobs))
-        with multiprocessing.get_context("fork").Pool(n) as pool:
-            polished = pool.map(_polish, jobs)
-    else:
-        polished = [_polish(j) for j in jobs]
+    polished = _polish_all([(obj, s, box, polish_maxiter) for s in starts], workers)
     for res in polished:
         nfev += int(res.nfev)
         if res.fun < best_f:
@@ -338,6 +330,17 @@ def fit(
     return FitResult(p, best_f, v, ve, space.on_bound(best_x), nfev, time.perf_counter() - t0, ok, msg, history)
 
 
+def _polish_all(jobs: list, workers: int) -> list:
+    """:func:`_polish` over ``jobs``, in ``workers`` forked processes (``-1``: one per job)."""
+    if workers == 1 or len(jobs) < 2:
+        return [_polish(j) for j in jobs]
+    import multiprocessing
+
+    n = len(jobs) if workers < 0 else min(workers, len(jobs))
+    with multiprocessing.get_context("fork").Pool(n) as pool:
+        return pool.map(_polish, jobs)
+
+
 def repolish(jobs: Sequence[tuple[Sequence[FitCase], ParamSpace, DriverParams]], dt: float = 0.01, *, method: str = "periodic",
              polish_maxiter: int = 60, workers: int = 1) -> list[tuple[DriverParams, float]]:
     """Bounded least-squares polishes (:func:`_polish`) from given starts (restarts), in parallel over ``workers``.
@@ -347,14 +350,7 @@ def repolish(jobs: Sequence[tuple[Sequence[FitCase], ParamSpace, DriverParams]],
     (a per-trial fit can stop in a local minimum worse than the fixed set on that trial).
     """
     work = [(Objective(c, sp, dt, method), sp.to_vector(x), sp.box(), polish_maxiter) for c, sp, x in jobs]
-    if workers != 1 and len(work) > 1:
-        import multiprocessing
-
-        n = len(work) if workers < 0 else min(workers, len(work))
-        with multiprocessing.get_context("fork").Pool(n) as pool:
-            res = pool.map(_polish, work)
-    else:
-        res = [_polish(w) for w in work]
+    res = _polish_all(work, workers)
     return [(sp.to_params(r.x), float(r.fun)) for (_, sp, _), r in zip(jobs, res)]
 
 
