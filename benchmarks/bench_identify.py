@@ -40,7 +40,7 @@ if __name__ == "__main__":
         for _ in range(5):
             case_cost(c5, p, 0.01, m)
         per[m] = (time.perf_counter() - t0) / 5
-    print(f"| what | wall time / result | x one evaluation |\n|---|---|---|")
+    print("| what | wall time / result | x one evaluation |\n|---|---|---|")
     print(f"| one cost evaluation, periodic | {per['periodic']*1e3:.1f} ms | 1.0 |")
     print(f"| one cost evaluation, time (90 s dlsim) | {per['time']*1e3:.1f} ms | {per['time']/per['periodic']:.2f} |")
     cases = [case_for(i) for i in range(1, 9)] if "--full" in sys.argv else [c5]

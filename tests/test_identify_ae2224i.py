@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from fmu_driver.identify.ae2224i import compare, markdown
 

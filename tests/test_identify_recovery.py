@@ -5,7 +5,7 @@ import pytest
 from scipy.linalg import solve_discrete_lyapunov
 
 from fmu_driver.identify.recovery import model_case
-from fmu_driver.model import DriverParams, PilotTask, closed_loop, design
+from fmu_driver.model import DriverParams, closed_loop, design
 
 TRUE = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fmu_driver.errors import ModelError
-from fmu_driver.model import DriverParams, DrivingTask, PilotTask, design, frequency_response
+from fmu_driver.model import DrivingTask, PilotTask, design, frequency_response
 from fmu_driver.model.lqg import EXTERNALS
 from fmu_driver.model.plant import assemble
 

@@ -4,7 +4,6 @@ FMU state get/set/serialize."""
 
 from __future__ import annotations
 
-import json
 
 import fmpy
 import numpy as np
@@ -12,7 +11,6 @@ import pytest
 from fmpy import read_model_description
 from scipy.integrate import solve_ivp
 
-from vehicle_fmus import _spec
 from vehicle_fmus.harness import CoSimSession
 
 H = 0.01

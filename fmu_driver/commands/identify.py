@@ -28,7 +28,6 @@ def _fit_kwargs(args) -> dict:
 
 
 def _run_data(args) -> dict:
-    from ..model import DriverParams
     from .. import model  # noqa: F401
     from ..identify.controlled_element import fit_controlled_element
     from ..identify.data import load_tracking

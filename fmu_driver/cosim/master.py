@@ -294,7 +294,6 @@ class Master:
         comps = self.components
         chunk = self.chunk
         n_out = self._n_rec_out
-        diag_slices = self._diag_slices
         show = self.progress if self.progress is not None else self.progress_stream.isatty()
         show_every = max(1, n // 100) if show else n + 1
         written = 0
