@@ -321,3 +321,44 @@ VfStatus vf_get_nominals(VfInstance *c, double x[], size_t nx)
     for (size_t i = 0; i < nx; i++) x[i] = 1.0;
     return VF_OK;
 }
+
+/* ---- FMU state snapshots ---- */
+VfStatus vf_state_get(VfInstance *c, void **state, const char *call)
+{
+    VfSnapshot *s = *state ? (VfSnapshot *)*state : (VfSnapshot *)malloc(sizeof(VfSnapshot));
+    if (!s) return vf_fail(c, "%s: out of memory", call);
+    *s = c->s;
+    *state = s;
+    return VF_OK;
+}
+
+void vf_state_set(VfInstance *c, const void *state)
+{
+    c->s = *(const VfSnapshot *)state;
+    c->outputs_stale = 1;
+    c->params_changed = 1;
+}
+
+void vf_state_free(void **state)
+{
+    if (state) { free(*state); *state = NULL; }
+}
+
+size_t vf_state_size(void) { return sizeof(VfSnapshot); }
+
+VfStatus vf_state_serialize(const void *state, unsigned char *bytes, size_t size)
+{
+    if (!state || size < sizeof(VfSnapshot)) return VF_ERROR;
+    memcpy(bytes, state, sizeof(VfSnapshot));
+    return VF_OK;
+}
+
+VfStatus vf_state_deserialize(VfInstance *c, const unsigned char *bytes, size_t size, void **state, const char *call)
+{
+    if (size != sizeof(VfSnapshot))
+        return vf_fail(c, "%s: %u bytes, expected %u", call, (unsigned)size, (unsigned)sizeof(VfSnapshot));
+    if (!*state) *state = malloc(sizeof(VfSnapshot));
+    if (!*state) return vf_fail(c, "%s: out of memory", call);
+    memcpy(*state, bytes, sizeof(VfSnapshot));
+    return VF_OK;
+}

@@ -124,57 +124,44 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return nvr == 0 ? fmi2OK : unsupported(c, "fmi2SetString");
 }
 
-/* ---- FMU state: a copy of all variables and the mode ---- */
+/* ---- FMU state (core.c: vf_state_*) ---- */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     GUARD("fmi2GetFMUstate");
-    VfSnapshot *s = *state ? (VfSnapshot *)*state : (VfSnapshot *)malloc(sizeof(VfSnapshot));
-    if (!s) return vf_fail(C, "fmi2GetFMUstate: out of memory"), fmi2Error;
-    *s = C->s;
-    *state = s;
-    return fmi2OK;
+    return (fmi2Status)vf_state_get(C, state, "fmi2GetFMUstate");
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
 {
     if (!c || !state) return fmi2Error;
-    C->s = *(VfSnapshot *)state;
-    C->outputs_stale = 1;
-    C->params_changed = 1;
+    vf_state_set(C, state);
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
     (void)c;
-    if (state) { free(*state); *state = NULL; }
+    vf_state_free(state);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size)
 {
     (void)c; (void)state;
-    *size = sizeof(VfSnapshot);
+    *size = vf_state_size();
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    if (!c || !state || size < sizeof(VfSnapshot)) return fmi2Error;
-    memcpy(bytes, state, sizeof(VfSnapshot));
-    return fmi2OK;
+    if (!c) return fmi2Error;
+    return (fmi2Status)vf_state_serialize(state, (unsigned char *)bytes, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state)
 {
-    if (!c || size != sizeof(VfSnapshot)) {
-        if (c) vf_fail(C, "fmi2DeSerializeFMUstate: %u bytes, expected %u", (unsigned)size, (unsigned)sizeof(VfSnapshot));
-        return fmi2Error;
-    }
-    if (!*state) *state = malloc(sizeof(VfSnapshot));
-    if (!*state) return fmi2Error;
-    memcpy(*state, bytes, sizeof(VfSnapshot));
-    return fmi2OK;
+    if (!c) return fmi2Error;
+    return (fmi2Status)vf_state_deserialize(C, (const unsigned char *)bytes, size, state, "fmi2DeSerializeFMUstate");
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

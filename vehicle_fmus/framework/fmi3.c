@@ -193,58 +193,45 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
     return unsupported(instance, "fmi3GetVariableDependencies (see ModelStructure)");
 }
 
-/* ---- FMU state: a copy of all variables and the mode ---- */
+/* ---- FMU state (core.c: vf_state_*) ---- */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     GUARD("fmi3GetFMUState");
-    VfSnapshot *s = *FMUState ? (VfSnapshot *)*FMUState : (VfSnapshot *)malloc(sizeof(VfSnapshot));
-    if (!s) return (fmi3Status)vf_fail(C, "fmi3GetFMUState: out of memory");
-    *s = C->s;
-    *FMUState = s;
-    return fmi3OK;
+    return (fmi3Status)vf_state_get(C, FMUState, "fmi3GetFMUState");
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
 {
     if (!instance || !FMUState) return fmi3Error;
-    C->s = *(VfSnapshot *)FMUState;
-    C->outputs_stale = 1;
-    C->params_changed = 1;
+    vf_state_set(C, FMUState);
     return fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     (void)instance;
-    if (FMUState) { free(*FMUState); *FMUState = NULL; }
+    vf_state_free(FMUState);
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
     (void)instance; (void)FMUState;
-    *size = sizeof(VfSnapshot);
+    *size = vf_state_size();
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
 {
-    if (!instance || !FMUState || size < sizeof(VfSnapshot)) return fmi3Error;
-    memcpy(serializedState, FMUState, sizeof(VfSnapshot));
-    return fmi3OK;
+    if (!instance) return fmi3Error;
+    return (fmi3Status)vf_state_serialize(FMUState, serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState)
 {
     if (!instance) return fmi3Error;
-    if (size != sizeof(VfSnapshot))
-        return (fmi3Status)vf_fail(C, "fmi3DeserializeFMUState: %u bytes, expected %u", (unsigned)size,
-                                   (unsigned)sizeof(VfSnapshot));
-    if (!*FMUState) *FMUState = malloc(sizeof(VfSnapshot));
-    if (!*FMUState) return fmi3Error;
-    memcpy(*FMUState, serializedState, sizeof(VfSnapshot));
-    return fmi3OK;
+    return (fmi3Status)vf_state_deserialize(C, serializedState, size, FMUState, "fmi3DeserializeFMUState");
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,

@@ -54,6 +54,15 @@ void vf_free(VfInstance *c);
 void vf_reset(VfInstance *c);
 void vf_log(VfInstance *c, VfStatus status, const char *fmt, ...);
 VfStatus vf_fail(VfInstance *c, const char *fmt, ...);
+
+/* FMU state snapshots (a copy of all variables and the mode), shared by the FMI 2 and 3 adapters;
+ * `call` names the FMI function in messages. */
+VfStatus vf_state_get(VfInstance *c, void **state, const char *call);
+void vf_state_set(VfInstance *c, const void *state);
+void vf_state_free(void **state);
+size_t vf_state_size(void);
+VfStatus vf_state_serialize(const void *state, unsigned char *bytes, size_t size);
+VfStatus vf_state_deserialize(VfInstance *c, const unsigned char *bytes, size_t size, void **state, const char *call);
 VfStatus vf_set(VfInstance *c, const unsigned int vr[], size_t n, const double value[]);
 VfStatus vf_get(VfInstance *c, const unsigned int vr[], size_t n, double value[]);
 VfStatus vf_enter_init(VfInstance *c, double t0);
