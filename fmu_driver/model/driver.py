@@ -195,7 +195,11 @@ class Driver:
         # the delay registers of a preview task make F large and very sparse
         self._FG = scipy.sparse.csr_matrix(FG) if FG.shape[0] > self.SPARSE_ABOVE else FG
         self._I = np.hstack([s.I_z, s.I_in])
-        self._next = np.zeros(s.n + 1)
+        nxt = np.zeros(s.n + 1)
+        if isinstance(self._FG, np.ndarray):
+            self._product = lambda row: np.dot(self._FG, row, out=nxt)
+        else:
+            self._product = self._FG.dot
         self.reset(seed)
 
     @property
@@ -268,11 +272,7 @@ class Driver:
         n, k = s.n, self._k
         row = self._buf[k]
         row[n:n + s.n_raw] = raw
-        nxt = self._next
-        if isinstance(self._FG, np.ndarray):
-            np.dot(self._FG, row, out=nxt)
-        else:
-            nxt[:] = self._FG @ row
+        nxt = self._product(row)
         self._buf[k + 1, :n] = nxt[:n]
         self._k = k + 1
         self._u = float(nxt[n])

@@ -26,13 +26,13 @@ Noise intensities are converted to sampled variances ``intensity^2 / dt`` (``lti
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from ..errors import ModelError
-from .lti import delay_taps
+from .lti import delay_taps, noise_std
 from .params import DriverParams
 from .plant import Assembled, assemble
 
@@ -58,7 +58,6 @@ class DriverDesign:
     taps: list[tuple[int, float]]  # per channel (whole steps, fraction)
     meas_std: np.ndarray          # sampled std of each channel's measurement noise
     proc_std: np.ndarray          # sampled std of the plant noises (w, w_t, w_d)
-    names: dict = field(default_factory=dict)
 
     @property
     def channels(self):
@@ -266,8 +265,8 @@ def design(task, params: DriverParams, dt: float, predictor: bool = True) -> Dri
     S = solve_dare(A, B, Q, R, "LQR")
     K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
 
-    proc = task.process_noise(params) / np.sqrt(dt)
-    meas = np.array([getattr(params, ch.noise) for ch in task.channels]) / np.sqrt(dt)
+    proc = noise_std(task.process_noise(params), dt)
+    meas = noise_std(np.array([getattr(params, ch.noise) for ch in task.channels]), dt)
     Qn = G_X @ np.diag(proc ** 2) @ G_X.T
     Rn = np.diag(meas ** 2)
     P = solve_dare(A_X.T, C_X.T, Qn, Rn, "Kalman filter")

@@ -60,7 +60,7 @@ def h2_norm(tf: control.TransferFunction) -> float:
     return math.sqrt(float(np.trace(C @ P @ C.T)))
 
 
-def noise_std(intensity: float, dt: float) -> float:
+def noise_std(intensity, dt: float):
     """Sample standard deviation of continuous white noise of intensity ``intensity`` (two-sided PSD
     ``intensity**2``) held over a step ``dt``: ``intensity / sqrt(dt)``, so that a ZOH-discretised filter
     driven by it has the continuous filter's output variance as dt -> 0."""

@@ -41,7 +41,6 @@ class Assembled:
     A: np.ndarray
     B: np.ndarray
     externals: tuple[str, ...]
-    states: dict[str, slice]
     signals: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     @property
@@ -69,14 +68,13 @@ def assemble(blocks: Sequence[Block], externals: Sequence[str]) -> Assembled:
     """Wire ``blocks`` (in dependency order) driven by the named ``externals``."""
     n = sum(b.A.shape[0] for b in blocks)
     m = len(externals)
-    out = Assembled(np.zeros((n, n)), np.zeros((n, m)), tuple(externals), {})
+    out = Assembled(np.zeros((n, n)), np.zeros((n, m)), tuple(externals))
     for i, name in enumerate(externals):
         out.signals[name] = (np.zeros(n), np.eye(m)[i])
     start = 0
     for b in blocks:
         nb = b.A.shape[0]
         sl = slice(start, start + nb)
-        out.states[b.name] = sl
         Cu, Du = out.rows(b.inputs)
         out.A[sl, sl] += b.A
         out.A[sl, :] += b.B @ Cu
