@@ -361,12 +361,6 @@ def _task_forcing_pilot(sc: Scenario):
     return out["target"], out["disturbance"]
 
 
-def _rms_through(ms, tf) -> float:
-    """RMS of the multisine ``ms`` after the transfer function ``tf`` (its steady state)."""
-    gain = np.abs(np.array([complex(tf(1j * w)) for w in ms.frequencies]))
-    return float(np.sqrt(0.5 * np.sum((np.asarray(ms.A) * gain) ** 2)))
-
-
 def _vehicle_params(sc: Scenario) -> dict[str, float]:
     from .model import SingleTrack
 
@@ -401,6 +395,7 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
     from .cosim.master import Connection, Master
     from .forcing import ShapedNoise
     from .model import DriverParams, DrivingTask, PilotTask, SingleTrack, design, Driver
+    from .model.lti import multisine_rms
     from .record.sink import RunInfo
 
     if seed is not None:  # the file's [run.seed] is checked by load; a caller's here
@@ -443,7 +438,8 @@ def build(sc: Scenario, *, seed: int | None = None, noise: bool | None = None, s
             # the driver's forcing model (Delft shaping) has the RMS of the forcing actually applied;
             # a forcing that is off (scale 0 or "none") gives W = 0
             task = PilotTask.delft(Hc, ft.rms() if ft is not None else 0.0,
-                                   _rms_through(fd, Hc) if fd is not None else 0.0, motion=sc.driver["motion"])
+                                   multisine_rms(fd.A, fd.frequencies, Hc) if fd is not None else 0.0,
+                                   motion=sc.driver["motion"])
             forcing = ForcingComponent("task", {
                 "f_t": TimeSource(ft.value) if ft is not None else ZeroSource(),
                 "f_d": TimeSource(fd.value) if fd is not None else ZeroSource()}, h,

@@ -84,3 +84,12 @@ def delay_taps(tau: float, dt: float, name: str) -> tuple[int, float]:
     if n < 1:
         raise ModelError(f"parameter {name} = {tau!r} s is shorter than one model step dt = {dt!r} s")
     return n, f
+
+
+def multisine_rms(amplitudes, omega, tf: control.TransferFunction | None = None) -> float:
+    """Steady-state RMS of ``sum A_i sin(omega_i t + phi_i)`` (distinct frequencies), after ``tf`` if given:
+    ``sqrt(sum (A_i |tf(j omega_i)|)^2 / 2)``."""
+    A = np.asarray(amplitudes, float)
+    if tf is not None:
+        A = A * np.abs(np.array([complex(tf(1j * w)) for w in np.atleast_1d(omega)]))
+    return math.sqrt(0.5 * float(np.sum(A ** 2)))

@@ -27,7 +27,7 @@ import numpy as np
 from ..datasets import data_file
 from ..errors import ModelError
 from . import sensory
-from .lti import h2_norm, relative_degree, strictly_proper, zoh, zoh_matrices
+from .lti import h2_norm, multisine_rms, relative_degree, strictly_proper, zoh, zoh_matrices
 from .params import DriverParams
 from .plant import Block, Combo, shift_register
 
@@ -214,10 +214,7 @@ class PilotTask(_Task):
         w0 = ff["base_frequency_rad_s"]
 
         def rms(table, through=None):
-            A = np.radians(np.asarray(table["A"], float))
-            if through is not None:
-                A = A * np.abs(through(1j * w0 * np.asarray(table["n"], float)))
-            return math.sqrt(0.5 * float(np.sum(A ** 2)))
+            return multisine_rms(np.radians(table["A"]), w0 * np.asarray(table["n"], float), through)
 
         return cls.delft(Ha, target_scale * rms(ff["target"]), disturbance_scale * rms(ff["disturbance"], Ha),
                          motion=motion, omega_c=omega_c)
