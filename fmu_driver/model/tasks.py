@@ -17,7 +17,6 @@ channels and the tracking-error cost output of Eq. (1). The LQG design in
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
