@@ -57,10 +57,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..datasets import data_file
 from .data import TrackingData
 from .quasilinear import QLParams, simulate
 
-ZAAL_JSON = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "zaal2009a.json"
 N_TRIALS = 8
 RUN_TIME, WINDOW, DT = 90.0, 81.92, 0.01
 
@@ -78,7 +78,7 @@ class Trial:
 
 
 def _load(json_path: str | Path | None) -> dict:
-    return json.loads(Path(json_path or ZAAL_JSON).read_text())
+    return json.loads(Path(json_path or data_file("zaal2009a.json")).read_text())
 
 
 def ha_response(spec: dict):
