@@ -7,10 +7,11 @@ import control
 import numpy as np
 import pytest
 
-from fmu_driver.identify.pitch_experiment import ZAAL_JSON, build_trial, build_trials, scales
+from fmu_driver.datasets import data_file
+from fmu_driver.identify.pitch_experiment import build_trial, build_trials, scales
 from fmu_driver.identify.quasilinear import SCC_T1, SCC_T2
 
-SPEC = json.loads(ZAAL_JSON.read_text())
+SPEC = json.loads(data_file("zaal2009a.json").read_text())
 
 
 def test_power_split_constant_theta_equivalent_power():
