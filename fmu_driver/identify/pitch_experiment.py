@@ -58,6 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from ..datasets import data_file
+from ..forcing import zaal2009a
 from .data import TrackingData
 from .quasilinear import QLParams, simulate
 
@@ -87,12 +88,6 @@ def ha_response(spec: dict):
     return lambda w: np.polyval(num, 1j * np.asarray(w)) / np.polyval(den, 1j * np.asarray(w))
 
 
-def multisine(table: dict, scale: float, w0: float, t: np.ndarray) -> np.ndarray:
-    """``scale * sum A_i sin(n_i w0 t + phi_i)`` in rad (table amplitudes in deg)."""
-    A = np.radians(np.asarray(table["A"], float)) * scale
-    return sum(a * np.sin(n * w0 * t + p) for a, n, p in zip(A, table["n"], table["phi"]))
-
-
 def scales(spec: dict, trial: int) -> tuple[float, float, float]:
     """``(p_t, target_scale, disturbance_scale)`` of ``trial`` (1..8) relative to the json tables."""
     ff = spec["forcing_functions"]
@@ -118,13 +113,11 @@ def zaal_pilot(p_t: float) -> QLParams:
 def build_trial(number: int, json_path: str | Path | None = None, dt: float = DT) -> Trial:
     """Forcing and reconstructed pilot signals of trial ``number`` (1..8), 90 s at ``dt``."""
     spec = _load(json_path)
-    ff = spec["forcing_functions"]
-    w0 = ff["base_frequency_rad_s"]
     p_t, s_t, s_d = scales(spec, number)
     n_run, n_per = int(round(RUN_TIME / dt)), int(round(WINDOW / dt))
     t = np.arange(n_run) * dt
-    f_t = multisine(ff["target"], s_t, w0, t)
-    f_d = multisine(ff["disturbance"], s_d, w0, t)
+    target, disturbance = zaal2009a(json_path, scale_target=s_t, scale_disturbance=s_d)
+    f_t, f_d = target.value(t), disturbance.value(t)
     pilot = zaal_pilot(p_t)
     out = simulate(pilot, ha_response(spec), f_t[:n_per], f_d[:n_per], dt, sigma=-1.0, n_out=n_run)
     data = TrackingData(f"zaal2009a trial {number} (reconstructed)", t, f_t, f_d, out["u"][:, None], out["x"][:, None], out["e"][:, None])
