@@ -2,7 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import needs_data
 
+from fmu_driver.datasets import data_dir
 from fmu_driver.errors import ModelError
 from fmu_driver.identify.fit import PILOT_MOTION, ParamSpace, case_cost, case_residuals, fit, parameter_uncertainty
 from fmu_driver.identify.recovery import model_case
@@ -66,3 +68,40 @@ def test_nested_start_is_the_paper_model_with_the_rate_channel_drowned(noisy):
     sp = variant_space(True, "rate").for_cases([noisy])
     assert start.V_r == pytest.approx(sp.limits("V_r")[1]) and start.replace(V_r=TRUE.V_r) == TRUE
     assert nested_start(TRUE, noisy.data, True, "noise_ratio") is TRUE
+
+
+def test_nested_start_at_a_position_of_the_log_box(noisy):
+    """``at``: V_r at that position of its logarithmic box (0.5: the geometric mean of the bounds)."""
+    lo, hi = variant_space(True, "rate").for_cases([noisy]).limits("V_r")
+    assert nested_start(TRUE, noisy.data, True, "rate", window=noisy.window, at=0.5).V_r == pytest.approx(np.sqrt(lo * hi), rel=1e-12)
+    assert nested_start(TRUE, noisy.data, True, "rate", window=noisy.window, at=0.0).V_r == pytest.approx(lo, rel=1e-12)
+    with pytest.raises(ModelError, match=r"nested_start: at must be in \[0, 1\]"):
+        nested_start(TRUE, noisy.data, True, "rate", at=1.5)
+
+
+@needs_data("ae2224i")
+def test_screen_starts_single_runs_from_the_average():
+    """``runs_from_avg``: each run's paper fit has the run average's paper optimum in its initial
+    population, so (DE keeps its best member, the polish only lowers it) it ends no worse than that
+    start on the run; ``on_row`` sees each row when it is done; ``starts`` seeds every signal."""
+    from fmu_driver.identify.ae2224i import WINDOW, find_file
+    from fmu_driver.identify.controlled_element import fit_controlled_element
+    from fmu_driver.identify.data import load_ae2224i
+    from fmu_driver.identify.fit import FitCase, evaluate
+    from fmu_driver.identify.variants import screen, variant_task
+
+    folder = data_dir() / "ae2224i"
+    kw = dict(maxiter=1, popsize=1, n_polish=1, polish_maxiter=3, seed=0)
+    seen = []
+    rows = screen(folder, ("paper", "rate"), (1,), (1,), ("avg", 0), fit_kwargs=kw, runs_from_avg=True,
+                  on_row=seen.append, nested_at=(1.0, 0.5))
+    assert seen == rows and [r["signal"] for r in rows] == ["avg", 0]
+    assert not rows[0]["paper"]["seeded"] and rows[1]["paper"]["seeded"] and rows[1]["rate"]["seeded"]
+    d = load_ae2224i(find_file(folder, 1, 1))
+    r0 = d.run(0)
+    case = FitCase(variant_task(r0.window(WINDOW), fit_controlled_element(d), False, "paper"), r0, WINDOW)
+    start = DriverParams.from_dict(rows[0]["paper"]["params"])
+    start_vaf = evaluate([case], start, DT)[0][0]
+    assert rows[1]["paper"]["vaf"] >= start_vaf - 1e-6
+    again = screen(folder, ("paper",), (1,), (1,), (0,), fit_kwargs=kw, starts={(1, 1): start})
+    assert again[0]["paper"]["seeded"] and again[0]["paper"]["vaf"] == pytest.approx(rows[1]["paper"]["vaf"], abs=1e-9)

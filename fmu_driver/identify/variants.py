@@ -297,9 +297,9 @@ def fit_variant(data, ce, motion: bool, variant: str = "paper", display: str = "
 
 
 def nested_start(paper: DriverParams, data, motion: bool, variant: str, display: str = "compensatory",
-                 window: float = WINDOW) -> DriverParams:
+                 window: float = WINDOW, at: float = 1.0) -> DriverParams:
     """The paper model's optimum as a start of a variant that contains it (``rate``: ``V_r`` at its
-    upper bound, the rate channel drowned in its noise).
+    upper bound, the rate channel drowned in its noise; or, ``at < 1``, a weaker rate noise).
 
     Parameters
     ----------
@@ -310,15 +310,26 @@ def nested_start(paper: DriverParams, data, motion: bool, variant: str, display:
     variant : str
     display : str
     window : float
+    at : float
+        Where ``V_r`` starts in its (logarithmic) search box: 1 the upper bound (the paper's model
+        up to a drowned channel), 0 the lower bound, 0.5 the geometric mean of the bounds.
 
     Returns
     -------
     DriverParams
+
+    Raises
+    ------
+    ModelError
+        For ``at`` outside [0, 1].
     """
+    if not 0.0 <= at <= 1.0:
+        raise ModelError(f"nested_start: at must be in [0, 1] (position of V_r in its log box), got {at!r}")
     if not _options(variant).get("rate"):
         return paper
     case = FitCase(None, data, window)  # the data scales need no task
-    return paper.replace(V_r=variant_space(motion, variant, display).for_cases([case]).limits("V_r")[1])
+    lo, hi = variant_space(motion, variant, display).for_cases([case]).limits("V_r")
+    return paper.replace(V_r=float(lo * (hi / lo) ** at))
 
 
 def delta_bic(vaf_exc_lqg: float, vaf_exc_ql: float, k_lqg: int, k_ql: int, m: int) -> float:
@@ -343,7 +354,8 @@ def delta_bic(vaf_exc_lqg: float, vaf_exc_ql: float, k_lqg: int, k_ql: int, m: i
 def screen(folder: str | Path, variants: Sequence[str] = tuple(VARIANTS), subjects: Sequence[int] = (1, 2, 3, 4),
            conditions: Sequence[int] = (1, 2, 3, 4, 5, 6), signals: Sequence = ("avg",),
            fit_kwargs: dict | None = None, progress=None, seed_nested: bool = True,
-           pattern: str | None = None) -> list[dict]:
+           pattern: str | None = None, starts: dict | None = None, runs_from_avg: bool = False,
+           on_row=None, nested_at: Sequence[float] = (1.0,)) -> list[dict]:
     """Fit the baseline and every variant to the AE2224-I signals; one row per signal.
 
     Parameters
@@ -364,12 +376,31 @@ def screen(folder: str | Path, variants: Sequence[str] = tuple(VARIANTS), subjec
         (:func:`nested_start`; ``"paper"`` listed before it), so it cannot end below it.
     pattern : str, optional
         File names (:func:`ae2224i.find_file`; default its ``DEFAULT_PATTERN``).
+    starts : dict, optional
+        ``{(subject, condition): DriverParams}``: a start (``fit``'s ``x0``, put into DE's initial
+        population) of the ``"paper"`` fit of every signal of that subject and condition, e.g. the
+        paper optimum of the same subject's run-average fit, for cheap single-run fits (a variant
+        containing the paper's model is then seeded from the paper fit by ``seed_nested``).
+    runs_from_avg : bool
+        Start the ``"paper"`` fit of each single run from the paper optimum of the run average fitted
+        in the same call (``"avg"`` listed before the runs in ``signals``); overrides ``starts`` for
+        the runs.
+    on_row : callable, optional
+        Called with each row as soon as it is done (e.g. to append it to a JSON-lines file).
+    nested_at : sequence of float
+        With ``seed_nested``: the starts of a variant containing the paper's model, the paper fit
+        with ``V_r`` at these positions of its log box (:func:`nested_start`'s ``at``; all put into
+        DE's initial population). The default, the upper bound alone, leaves a short search
+        (few generations) on the paper's optimum where the rate channel's noise is flat; adding
+        e.g. 0.7 and 0.5 starts it where the channel acts too.
 
     Returns
     -------
     list of dict
         ``subject``, ``condition``, ``signal``, ``m`` (real residuals), ``ql`` (VAF, VAF_exc, k) and
-        per variant its VAF, VAF_exc, k, ``not_identified``, ``seconds`` and ``seeded`` (or ``error``).
+        per variant its VAF, VAF_exc, k, ``not_identified``, ``converged``, ``params``, ``seconds``,
+        ``nfev`` and ``seeded`` (a start was given: ``starts``, ``runs_from_avg`` or ``seed_nested``;
+        or ``error``).
     """
     from .ae2224i import DEFAULT_PATTERN, find_file
     from .controlled_element import fit_controlled_element
@@ -382,6 +413,7 @@ def screen(folder: str | Path, variants: Sequence[str] = tuple(VARIANTS), subjec
             d = load_ae2224i(find_file(folder, s, c, pattern or DEFAULT_PATTERN))
             ce = fit_controlled_element(d)
             motion = c > 3
+            avg_paper = None
             for sig in signals:
                 r = d.average() if sig == "avg" else d.run(int(sig))
                 ql = fit_quasilinear(r, ce.freq_response, motion=motion, sigma=float(np.sign(ce.K)))
@@ -389,21 +421,30 @@ def screen(folder: str | Path, variants: Sequence[str] = tuple(VARIANTS), subjec
                 row = {"subject": s, "condition": c, "signal": sig, "m": m,
                        "ql": {"vaf": ql.vaf, "vaf_excited": ql.vaf_excited, "k": 6 + 2 * motion}}
                 paper = None
+                start = (starts or {}).get((s, c))
+                if runs_from_avg and sig != "avg" and avg_paper is not None:
+                    start = avg_paper
                 for v in variants:
                     t0 = time.perf_counter()
                     try:
-                        x0 = (nested_start(paper, r, motion, v) if seed_nested and paper is not None
-                              and _options(v).get("rate") else None)
+                        if seed_nested and paper is not None and _options(v).get("rate"):
+                            x0 = [nested_start(paper, r, motion, v, at=a) for a in nested_at]
+                        else:
+                            x0 = start if v == "paper" else None
                         res, space = fit_variant(r, ce, motion, v, x0=x0, **kw)
                         if v == "paper":
                             paper = res.params
+                            if sig == "avg":
+                                avg_paper = res.params
                         row[v] = {"vaf": res.vaf[0], "vaf_excited": res.vaf_excited[0], "k": len(space.free),
                                   "not_identified": res.not_identified, "converged": res.converged,
                                   "params": res.params.as_dict(), "seconds": time.perf_counter() - t0,
-                                  "seeded": x0 is not None}
+                                  "seeded": x0 is not None, "nfev": res.nfev}
                     except FmuDriverError as exc:
                         row[v] = {"error": str(exc)}
                 rows.append(row)
+                if on_row:
+                    on_row(row)
                 if progress:
                     progress(f"subj{s} C{c} {sig}: QL {ql.vaf:.1f} | " + " | ".join(
                         f"{v} {row[v].get('vaf', float('nan')):.1f}" for v in variants))
