@@ -194,3 +194,42 @@ def test_the_link_order_is_what_makes_the_container_the_masters_step(tmp_path):
     a = run.master().run(run.duration).raise_error()
     n = len(a.time)
     assert np.abs(r["driver.delta_sw"][:n] - a["driver.delta_sw"]).max() > 1e-3
+
+
+def test_the_container_holds_what_its_start_up_needs_and_no_more(tmp_path):
+    """Issue 14's start-up (fmu_driver/export/container.py, "Start-up"): the container binary only for
+    the platforms of the components' binaries, no component sources, libraries stored, a compact
+    container.json -- and the components themselves still have their binaries and descriptions."""
+    import json
+
+    run = _run("pitch_tracking", 1.0)
+    parts = system_parts(run, tmp_path / "parts")
+    fmu = write_container(parts, tmp_path / "loop.fmu")
+    with zipfile.ZipFile(fmu) as zf:
+        names = zf.namelist()
+        cfg_text = zf.read("resources/container.json").decode()
+        libs = [i for i in zf.infolist() if i.filename.endswith((".so", ".dll", ".dylib"))]
+    assert [n for n in names if n.startswith("binaries/") and not n.endswith("/")] == [
+        "binaries/linux64/container_fmu.so"]
+    assert not [n for n in names if "/sources/" in n] and "Container.zip" not in names
+    assert libs and all(i.compress_type == zipfile.ZIP_STORED for i in libs)
+    cfg = json.loads(cfg_text)
+    assert cfg_text == json.dumps(cfg, separators=(",", ":"))
+    for c in cfg["components"]:
+        assert f"resources/{c['path']}/binaries/linux64/{c['modelIdentifier']}.so" in names
+        assert f"resources/{c['path']}/modelDescription.xml" in names
+
+
+def test_a_component_with_no_binary_for_the_containers_platforms_is_refused_in_one_line(tmp_path):
+    run = _run("pitch_tracking", 1.0)
+    parts = system_parts(run, tmp_path / "parts")
+    task = parts.components[0]
+    win = tmp_path / "task_win64.fmu"                                  # the same FMU, binary under win64
+    with zipfile.ZipFile(task.fmu) as src, zipfile.ZipFile(win, "w") as dst:
+        for item in src.infolist():
+            dst.writestr(item.filename.replace("binaries/linux64/", "binaries/win64/"), src.read(item))
+    comps = (replace(task, fmu=win), *parts.components[1:])
+    with pytest.raises(ExportError, match=r"no platform has a binary of every component \(task: win64; "
+                                          r"vehicle: linux64; driver: linux64\)") as err:
+        write_container(replace(parts, components=comps), tmp_path / "loop.fmu")
+    assert "\n" not in str(err.value)

@@ -19,6 +19,22 @@ fmpy 0.3.32 quirks handled here: the Rust container knows the variable type ``Fl
 FMI 2, where fmpy's writer puts ``Real`` into ``container.json``'s connections), and it keeps value
 reference 0 for time: variable ``i`` of ``container.json`` has value reference ``i + 1`` (fmpy's
 writer numbers them from 0).
+
+Start-up (issue 14: the whole loop within 2x of one pass-through FMU, ``fmpy.simulate_fmu`` end
+to end, ``benchmarks/bench_export.py --system``). A host extracts the FMU and the container's
+``fmi2Instantiate`` reads ``container.json`` and loads every component's binary; fmpy's writer
+(``create_container_fmu``) makes both dearer than they need be, so the archive is rewritten
+(:func:`_finish`):
+
+* container binaries only for the platforms every component has a binary for
+  (:func:`container_platforms`; the container loads the components' binaries and can run nowhere
+  else): for the bundled loop, built here, x86_64 Linux (fmpy ships 3.7 MB for four platforms);
+* the components without their ``sources/`` (the container builds nothing; the component FMUs
+  that ``fmu-driver export`` writes carry their sources);
+* shared libraries stored, not deflated (extracting is then a copy);
+* ``container.json`` without white space: the Rust container reads it one byte per ``read``
+  system call (``serde_json::from_reader`` on an unbuffered file, seen with ``strace``);
+* fmpy's stray ``Container.zip`` (its archive of the folder, written into the folder) dropped.
 """
 
 from __future__ import annotations
@@ -119,26 +135,70 @@ def configuration(parts: SystemParts):
                          connections=connections, variableMappings=mappings)
 
 
-def _fix_for_fmpy_0_3_32(fmu: Path) -> None:
-    """Connection type ``Float64`` in ``container.json``; value references from 1 (module docstring)."""
+#: a component's platform folder -> the container's FMI 2 platform folder holding a binary for it
+#: (fmpy 0.3.32 ships x86_64 container binaries; its FMI 2 ``darwin64`` one is the x86_64 build)
+PLATFORMS = {"linux64": "linux64", "win64": "win64", "darwin64": "darwin64",
+             "x86_64-linux": "linux64", "x86_64-windows": "win64", "x86_64-darwin": "darwin64"}
+_LIBRARIES = (".so", ".dll", ".dylib")
+
+
+def _platforms(fmu: Path) -> set[str]:
+    """The container platforms (:data:`PLATFORMS`) an FMU has a binary for."""
+    with zipfile.ZipFile(fmu) as z:
+        parts = [n.split("/") for n in z.namelist() if n.startswith("binaries/") and n.endswith(_LIBRARIES)]
+    return {PLATFORMS[p[1]] for p in parts if len(p) > 2 and p[1] in PLATFORMS}
+
+
+def container_platforms(parts: SystemParts) -> list[str]:
+    """The platforms on which every component of ``parts`` has a binary (the container's).
+
+    Raises
+    ------
+    ExportError
+        No platform has a binary of every component.
+    """
+    have = {c.name: _platforms(c.fmu) for c in parts.components}
+    common = set.intersection(*have.values()) if have else set()
+    if not common:
+        raise ExportError("no platform has a binary of every component (" + "; ".join(
+            f"{n}: {', '.join(sorted(p)) or 'none'}" for n, p in have.items()) + "): the container could run nowhere")
+    return sorted(common)
+
+
+def _finish(fmu: Path, platforms: list[str]) -> None:
+    """Rewrite fmpy's container FMU into the one written (module docstring, "Start-up").
+
+    fmpy 0.3.32 fixes: connection type ``Float64`` in ``container.json``; value references from 1.
+    Start-up: only the container binaries of ``platforms``; no component ``sources/`` (the
+    container's binary loads the components' binaries, it builds nothing); a stray
+    ``Container.zip`` (fmpy's archive of its own folder) dropped; ``container.json`` without
+    white space; shared libraries stored, not deflated.
+    """
     from lxml import etree
 
+    keep = tuple(f"binaries/{p}/" for p in platforms)
     tmp = fmu.with_suffix(".part")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
         for item in src.infolist():
+            name, parts = item.filename, item.filename.split("/")
+            if (name == "Container.zip" or (name.startswith("binaries/") and len(parts) > 2
+                                            and not name.startswith(keep))
+                    or (parts[0] == "resources" and len(parts) > 3 and parts[2] == "sources")):
+                continue
             data = src.read(item.filename)
-            if item.filename == "resources/container.json":
+            if name == "resources/container.json":
                 cfg = json.loads(data)
                 for c in cfg["connections"]:
                     c["variableType"] = {"Real": "Float64", "Integer": "Int32"}.get(c["variableType"],
                                                                                     c["variableType"])
-                data = json.dumps(cfg, indent=1).encode()
-            elif item.filename == "modelDescription.xml":
+                data = json.dumps(cfg, separators=(",", ":")).encode()
+            elif name == "modelDescription.xml":
                 root = etree.fromstring(data)
                 for i, v in enumerate(root.find("ModelVariables"), start=1):
                     v.set("valueReference", str(i))
                 data = etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
-            dst.writestr(item, data)
+            stored = item.is_dir() or name.endswith(_LIBRARIES)
+            dst.writestr(item, data, compress_type=zipfile.ZIP_STORED if stored else zipfile.ZIP_DEFLATED)
     tmp.replace(fmu)
 
 
@@ -160,18 +220,19 @@ def write_container(parts: SystemParts, out: str | Path) -> Path:
     Raises
     ------
     ExportError
-        As :func:`configuration`.
+        As :func:`configuration`, or as :func:`container_platforms`.
     """
     from fmpy.container_fmu.cli import create_container_fmu
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     config = configuration(parts)
+    platforms = container_platforms(parts)
     with tempfile.TemporaryDirectory(prefix="fmu-driver-container-") as tmp:
         part, unzip = Path(tmp) / "container.fmu", Path(tmp) / "unzip"
         unzip.mkdir()
         create_container_fmu(config, unzip, part)
-        _fix_for_fmpy_0_3_32(part)
+        _finish(part, platforms)
         shutil.move(str(part), out)
     return out
 
