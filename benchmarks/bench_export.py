@@ -10,7 +10,8 @@
    (``fmu-driver export pitch_tracking --system``) against one pass-through FMU, both stepped by
    fmpy for the same 9000 steps (90 s at 0.01 s): ``fmpy.simulate_fmu`` end to end (extract,
    instantiate, step, record every step) and the bare step loop (doStep + getReal of every
-   output; the pass-through also gets its setReal). Target: the container within 2x.
+   output; the pass-through also gets its setReal). Target: the container within 2x, end to end.
+   Then the start-up split: the 1-step ``simulate_fmu`` profiled phase by phase (:data:`PHASES`).
 
 Usage: python benchmarks/bench_export.py [--steps N] [--repeat R] [--system]
 Prints a markdown table; the target is <= 1 us per step of the pilot driver (noise on).
@@ -127,6 +128,53 @@ def startup_seconds(fmu_path: Path, h: float) -> float:
     return simulate_seconds(fmu_path, 1, h)
 
 
+#: the start-up phases of ``fmpy.simulate_fmu``: (label, the fmpy functions doing it as (file suffix, name))
+PHASES = (
+    ("read + validate modelDescription.xml", (("fmpy/__init__.py", "supported_platforms"),
+                                              ("fmpy/model_description.py", "read_model_description"))),
+    ("extract (unzip into a temporary folder)", (("fmpy/__init__.py", "extract"),)),
+    ("load the binary, bind its functions", (("fmpy/simulation.py", "instantiate_fmu"),)),
+    ("fmi2Instantiate (container: read container.json, load + instantiate the components)",
+     (("fmpy/fmi2.py", "instantiate"),)),
+    ("setupExperiment, enter/exitInitializationMode", (("fmpy/fmi2.py", "setupExperiment"),
+                                                        ("fmpy/fmi2.py", "enterInitializationMode"),
+                                                        ("fmpy/fmi2.py", "exitInitializationMode"))),
+    ("freeInstance", (("fmpy/fmi2.py", "freeInstance"),)),
+    ("remove the temporary folder", (("shutil.py", "rmtree"),)),
+)
+
+
+def startup_split(fmu_path: Path, h: float, repeat: int) -> dict[str, float]:
+    """Seconds per start-up phase (:data:`PHASES`) of ``fmpy.simulate_fmu`` of one step, best of ``repeat``.
+
+    Each run is profiled with :mod:`cProfile` (cumulative time of the fmpy functions doing the
+    phase); "load the binary" is ``instantiate_fmu`` less its ``fmi2Instantiate``. The profiler
+    slows the Python-heavy phases (binding the functions), so the phases are a split; the
+    unprofiled 1-step ``simulate_fmu`` is the total.
+    """
+    import cProfile
+    import pstats
+
+    import fmpy
+
+    funcs = {f: label for label, fs in PHASES for f in fs}
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        prof = cProfile.Profile()
+        prof.enable()
+        fmpy.simulate_fmu(str(fmu_path), stop_time=h, step_size=h, output_interval=h)
+        prof.disable()
+        row = dict.fromkeys((label for label, _ in PHASES), 0.0)
+        for (file, _, func), (_, _, _, cumulative, _) in pstats.Stats(prof).stats.items():
+            for (suffix, name), label in funcs.items():
+                if func == name and file.replace("\\", "/").endswith(suffix):
+                    row[label] += cumulative
+        row[PHASES[2][0]] -= row[PHASES[3][0]]
+        for label, t in row.items():
+            best[label] = min(best.get(label, t), t)
+    return best
+
+
 def system_table(repeat: int, steps: int = 9000) -> None:
     """Item 3 of the module docstring: the pitch scenario's container against one pass-through FMU."""
     from fmu_driver.bundled import resolve
@@ -140,22 +188,37 @@ def system_table(repeat: int, steps: int = 9000) -> None:
         passthrough = vehicle_fmus.build("passthrough", "2.0")
         with Fmu(container) as fmu:
             outs = [v.name for v in fmu.description.md.modelVariables if v.causality == "output"]
-        best = {}
-        for key, f, io in (("container", container, ([], outs)), ("passthrough", passthrough, (["u"], ["y"]))):
-            best[key] = (min(simulate_seconds(f, steps, h) for _ in range(repeat)),
-                         min(startup_seconds(f, h) for _ in range(repeat)),
-                         min(step_loop_seconds(f, *io, steps, h, 0.01 * np.arange(steps)) for _ in range(repeat)))
+        fmus = {"container": (container, ([], outs)), "passthrough": (passthrough, (["u"], ["y"]))}
+        times: dict = {k: ([], [], []) for k in fmus}
+        for _ in range(repeat):             # the two FMUs in turn, so that a change of load hits both
+            for key, (f, io) in fmus.items():
+                for i, t in enumerate((simulate_seconds(f, steps, h), startup_seconds(f, h),
+                                       step_loop_seconds(f, *io, steps, h, 0.01 * np.arange(steps)))):
+                    times[key][i].append(t)
+        best = {k: tuple(min(t) for t in v) for k, v in times.items()}
+        split = {k: startup_split(f, h, repeat) for k, (f, _) in fmus.items()}
+        size = {k: f.stat().st_size for k, f in (("container", container), ("passthrough", passthrough))}
     load_avg = ", ".join(f"{x:.1f}" for x in os.getloadavg())
     print(f"Pitch scenario as one container FMU ({', '.join(c.name for c in run.components)}; "
           f"{len(outs)} outputs) vs one pass-through FMU, {steps} steps of {h} s, best of {repeat}; "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average {load_avg}\n")
     print("| measured | container (whole loop) | passthrough | ratio |")
     print("|---|---:|---:|---:|")
-    for i, what in enumerate(("fmpy.simulate_fmu, end to end", "fmpy.simulate_fmu of 1 step (start-up)",
+    for i, what in enumerate(("`fmpy.simulate_fmu`, end to end (the target)", "`fmpy.simulate_fmu` of 1 step (start-up)",
                               "fmpy step loop (doStep + getReal)")):
         c, p = best["container"][i], best["passthrough"][i]
         print(f"| {what} | {c * 1e3:.1f} ms | {p * 1e3:.1f} ms | **{c / p:.2f}x** |")
-    print("\nTarget: the container within 2x.")
+    print(f"\nStart-up split: the 1-step `simulate_fmu` under cProfile, best of {repeat} per phase; FMU files "
+          f"{size['container'] / 1e6:.2f} MB and {size['passthrough'] / 1e6:.3f} MB.\n")
+    print("| start-up phase | container | passthrough |")
+    print("|---|---:|---:|")
+    for label, _ in PHASES:
+        print(f"| {label} | {split['container'][label] * 1e3:.2f} ms | {split['passthrough'][label] * 1e3:.2f} ms |")
+    print(f"| sum | {sum(split['container'].values()) * 1e3:.2f} ms | "
+          f"{sum(split['passthrough'].values()) * 1e3:.2f} ms |")
+    ratio = best["container"][0] / best["passthrough"][0]
+    print(f"\nTarget: the container within 2x of the pass-through, `fmpy.simulate_fmu` end to end: "
+          f"{ratio:.2f}x ({'met' if ratio <= 2.0 else 'NOT met'}).")
 
 
 def pilot_design(dt: float = 0.01):
