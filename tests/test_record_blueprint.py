@@ -73,11 +73,13 @@ def latest_meta(path: Path) -> str:
 
 
 def units(path: Path) -> dict[str, str]:
+    """Static unit per signal path (a bundled entity's instances named by its ``signals``)."""
     out = {}
     for c in RrdReader(path).stream().to_chunks():
         if c.is_static:
-            for u in _column(c.to_record_batch(), "unit"):
-                out[c.entity_path] = u[0]
+            b = c.to_record_batch()
+            for u, p in zip(_column(b, "unit"), _column(b, "signals") or [[c.entity_path]]):
+                out.update(zip(p, u))
     return out
 
 
@@ -215,3 +217,45 @@ def test_fmu_driver_run_puts_the_summary_into_the_recording(tmp_path, in_process
     rms = summary["rms_tracking_error_rad"]
     assert f"| {float(f'{rms:.6g}')} | rad |" in text
     assert not list(out.glob(".*partial"))
+
+
+def test_every_signal_recorded_undrawn_ones_bundled(lane_change):
+    """Issue 17, cost: the signals no plot draws (126 of the lane change's percept taps and
+    states) are the instances of one entity per parent path; every signal reads back exactly."""
+    path, run, result, _ = lane_change
+    series = read_scalar_series(path)
+    derived = {d.path for d in run.info.layout.derived}
+    assert set(series) == {s.path for s in result.signals} | derived
+    for j, s in enumerate(result.signals):
+        np.testing.assert_array_equal(series[s.path].values, result.values[:, j])
+        np.testing.assert_array_equal(series[s.path].step, result.step)
+    scalars = {c.entity_path for c in RrdReader(path).stream().to_chunks()
+               if not c.is_static and "Scalars:scalars" in c.to_record_batch().schema.names}
+    drawn = run.info.layout.paths
+    assert drawn <= scalars  # every drawn line is its own entity, as the blueprint names it
+    assert "/driver/percept/sensed" in scalars and "/driver/percept/sensed/e_3" not in scalars
+    assert len(scalars) <= len(drawn) + 12 < len(series) / 4
+
+
+def test_layout_names_and_colours_recorded_overrides_only_where_a_plot_differs(lane_change):
+    from fmu_driver.record.blueprint import plot_view
+    from fmu_driver.record.layout import Series, View
+
+    path, run, _, _ = lane_change
+    names, colors = {}, {}
+    for c in RrdReader(path).stream().to_chunks():
+        if c.is_static:
+            b = c.to_record_batch()
+            for n in _column(b, "SeriesLines:names"):
+                names[c.entity_path] = n
+            for n in _column(b, "SeriesLines:colors"):
+                colors[c.entity_path] = n
+    styles = run.info.layout.styles()
+    for p, (name, color) in styles.items():
+        assert names[p] == [name]
+        if color is not None:
+            assert colors[p] == [(color[0] << 24) | (color[1] << 16) | (color[2] << 8) | 0xFF]
+    assert names["/driver/percept/sensed"][3] == "e_3 [m]"
+    view = View("v", "m", (Series("/a", "a", (1, 2, 3)), Series("/b", "b (true)")))
+    assert set(plot_view(view).visualizer_overrides) == {"/a", "/b"}
+    assert set(plot_view(view, styles={"/a": ("a", (1, 2, 3)), "/b": ("b", None)}).visualizer_overrides) == {"/b"}

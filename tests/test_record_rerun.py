@@ -373,3 +373,12 @@ def test_recording_equals_the_results_file(tmp_path):
         np.testing.assert_array_equal(series[s.path].step, table["step"])
         assert np.max(np.abs(series[s.path].time - table["time"])) <= 0.5e-9
         assert np.max(np.abs(series[s.path].values - table[s.path])) <= 1e-12
+
+
+def test_a_run_shorter_than_two_chunks_is_one_chunk(tmp_path):
+    """With the run's length in its metadata, the steps left after a chunk that are fewer than a
+    chunk go out with it: 32 steps at chunk_steps=11 are chunks of 11 and 21 (were 11, 11, 10)."""
+    info = driving_info()
+    info.metadata.update(duration=32 * DT, step=DT)
+    record(tmp_path / "run.rrd", [7, 1, 13, 11], info=info)
+    assert [b.num_rows for b in entity_chunks(tmp_path / "run.rrd", "/vehicle/psi", static=False)] == [21, 11]

@@ -125,7 +125,8 @@ def task_blueprint(layout: RecordLayout, *, top_view: bool = False, duration: fl
     -------
     rerun.blueprint.Blueprint
     """
-    tabs = [_tab(title, views, duration, ranges) for title, views in layout.tabs]
+    styles = layout.styles()  # recorded as each entity's static SeriesLines by the rerun sink
+    tabs = [_tab(title, views, duration, ranges, styles) for title, views in layout.tabs]
     signals = rrb.Tabs(*tabs, active_tab=0, name="signals") if tabs else rrb.Vertical(name="signals")
     left: list[rrb.Container | rrb.View] = []
     shares: list[float] = []
@@ -144,12 +145,13 @@ def task_blueprint(layout: RecordLayout, *, top_view: bool = False, duration: fl
 
 
 def _tab(title: str, views: Sequence[View], duration: float | None,
-         ranges: Mapping[str, tuple[float, float]] | None) -> rrb.Container:
+         ranges: Mapping[str, tuple[float, float]] | None,
+         styles: Mapping[str, tuple[str, tuple[int, int, int] | None]] | None = None) -> rrb.Container:
     """A tab's plots: stacked, or in two columns (each plot twice as tall) when there are at least
     :data:`GRID_FROM` of them and the run is long enough for a half-width time axis."""
     columns = 2 if len(views) >= GRID_FROM and (duration or 0.0) >= GRID_MIN_DURATION else 1
     height = plot_height(math.ceil(len(views) / columns))
-    plots = [plot_view(v, duration, data_range(v, ranges, height)) for v in views]
+    plots = [plot_view(v, duration, data_range(v, ranges, height), styles) for v in views]
     if columns == 1:
         return rrb.Vertical(*plots, name=title)
     return rrb.Grid(*plots, grid_columns=columns, name=title)
@@ -248,7 +250,8 @@ def data_range(view: View, ranges: Mapping[str, tuple[float, float]] | None,
 
 
 def plot_view(view: View, duration: float | None = None,
-              y_range: tuple[float, float] | None = None) -> rrb.TimeSeriesView:
+              y_range: tuple[float, float] | None = None,
+              styles: Mapping[str, tuple[str, tuple[int, int, int] | None]] | None = None) -> rrb.TimeSeriesView:
     """A time plot of ``view``: its series named and coloured, the whole run on the time axis.
 
     Parameters
@@ -259,21 +262,31 @@ def plot_view(view: View, duration: float | None = None,
         Simulated time [s] (``None``: rerun's default time axis).
     y_range
         The value axis (``None``: ``view.y_range`` or rerun's automatic range).
+    styles
+        The legend name and colour each path is recorded with (its static ``SeriesLines``,
+        :meth:`fmu_driver.record.layout.RecordLayout.styles`): a line named and coloured so
+        needs no override in the blueprint (``None``: every line is overridden).
 
     Returns
     -------
     rerun.blueprint.TimeSeriesView
     """
-    overrides = {s.path: _series_style(s.name, s.color) for s in view.series}
-    axis_x = None
-    if duration:
-        axis_x = rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
-                                                       end=rrb.TimeRangeBoundary.absolute(seconds=duration)))
+    styles = styles or {}
+    overrides = {s.path: _series_style(s.name, s.color) for s in view.series
+                 if styles.get(s.path) != (s.name, s.color)}
     return rrb.TimeSeriesView(
         origin="/", contents=[f"+ {s.path}" for s in view.series], name=view.title,
-        overrides=overrides, axis_x=axis_x,
+        overrides=overrides or None, axis_x=_time_axis(duration) if duration else None,
         axis_y=rrb.ScalarAxis(range=y_range or view.y_range) if (y_range or view.y_range) else None,
         plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop))
+
+
+@functools.lru_cache(maxsize=64)
+def _time_axis(duration: float) -> rrb.TimeAxis:
+    """The whole run, 0 .. ``duration`` s, on a plot's time axis (one object for all plots of a run:
+    rerun converts its boundaries in Python, about 0.3 ms each)."""
+    return rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.absolute(seconds=0.0),
+                                                 end=rrb.TimeRangeBoundary.absolute(seconds=duration)))
 
 
 @functools.lru_cache(maxsize=1024)

@@ -14,7 +14,10 @@ the pose) and the blueprint (groups and percept channels); ``docs/recording.md``
   (``driver.x``, ``driver.y``, ``driver.psi`` for driving): :func:`pose_paths`;
 - the task's preferred view (``TaskInterface.layout()``, :mod:`fmu_driver.tasks.panels`) is
   resolved to recorded paths by :func:`resolve_layout`; its display-only differences
-  (estimate minus truth) are recorded at ``/derived/<key>``.
+  (estimate minus truth) are recorded at ``/derived/<key>``;
+- with a task layout, the signals none of its plots draws are recorded together, one
+  multi-instance ``Scalars`` entity per parent path (``/driver/percept/sensed`` holds every
+  sensed channel, one instance each): :func:`entity_plan`.
 """
 
 from __future__ import annotations
@@ -183,6 +186,61 @@ def percept_channel(path: str) -> str:
 
 
 @dataclass(frozen=True)
+class Entity:
+    """One recorded ``Scalars`` entity: ``path`` and the signals it holds (their indices).
+
+    ``bundle``: several signals as the instances of one entity (instance ``j`` is signal
+    ``index[j]``); otherwise one signal, the entity being the signal's own path.
+    """
+
+    path: str
+    index: tuple[int, ...]
+    bundle: bool = False
+
+
+def entity_plan(signals: Sequence[Signal], drawn: set[str] | None) -> list[Entity]:
+    """The ``Scalars`` entities a run's signals are recorded in.
+
+    Without a task layout (``drawn`` is ``None``) every signal is its own entity. With one,
+    a signal the layout draws keeps its own entity (the layout's plots name entities), and the
+    others are bundled by parent path: ``/driver/percept/delayed/e_7`` becomes an instance of
+    ``/driver/percept/delayed``, named ``e_7`` in the viewer. rerun pays per entity and chunk (the
+    row ids and both timelines are stored per entity: 32 bytes a row, against 8 of the value),
+    so the lane-keeping run's 127 undrawn signals (mostly percept taps) as 8 entities (33 in
+    all instead of 155) cut rerun's share of its recording cost about fourfold
+    (``benchmarks/README.md``). A parent that is itself a
+    signal's path, or holds a single undrawn signal, is not bundled.
+
+    Parameters
+    ----------
+    signals
+        The recorded (and derived) signals, in column order.
+    drawn
+        The paths the task layout draws (``RecordLayout.paths``), or ``None``.
+
+    Returns
+    -------
+    list of Entity
+        In the order of the signals' first appearance.
+    """
+    if drawn is None:
+        return [Entity(s.path, (i,)) for i, s in enumerate(signals)]
+    own = {s.path for s in signals}
+    groups: dict[str, list[int]] = {}
+    for i, s in enumerate(signals):
+        parent = s.path.rsplit("/", 1)[0]
+        key = s.path if s.path in drawn or not parent or parent in own else parent
+        groups.setdefault(key, []).append(i)
+    plan = []
+    for key, index in groups.items():
+        if len(index) == 1:
+            plan.append(Entity(signals[index[0]].path, (index[0],)))
+        else:
+            plan.append(Entity(key, tuple(index), bundle=True))
+    return plan
+
+
+@dataclass(frozen=True)
 class Series:
     """One line of a view: the recorded (or derived) ``path``, its legend ``name`` and colour."""
 
@@ -219,6 +277,21 @@ class RecordLayout:
     tabs: tuple[tuple[str, tuple[View, ...]], ...]
     derived: tuple[Derived, ...] = ()
     side_view: float = 0.0
+
+    @property
+    def paths(self) -> set[str]:
+        """Every path one of the layout's plots draws."""
+        return {s.path for _, views in self.tabs for v in views for s in v.series}
+
+    def styles(self) -> dict[str, tuple[str, tuple[int, int, int] | None]]:
+        """Per drawn path the legend name and colour of its first line in the layout: recorded as
+        the entity's static ``SeriesLines`` (the blueprint overrides only a line named otherwise)."""
+        out: dict[str, tuple[str, tuple[int, int, int] | None]] = {}
+        for _, views in self.tabs:
+            for v in views:
+                for s in v.series:
+                    out.setdefault(s.path, (s.name, s.color))
+        return out
 
     def derived_signals(self) -> list[Signal]:
         """The derived series as :class:`Signal` s (group "derived")."""

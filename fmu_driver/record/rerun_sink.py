@@ -29,7 +29,7 @@ import socket
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 from urllib.parse import urlparse
 
 import numpy as np
@@ -38,7 +38,7 @@ import rerun as rr
 
 from . import top_view
 from .blueprint import default_blueprint, series_name
-from .layout import group_of
+from .layout import Entity, entity_plan, group_of
 from .run_text import metadata_markdown
 from .sink import RunInfo, Signal, check_block, check_signals
 
@@ -59,7 +59,10 @@ class RerunSink:
     connect_url
         Stream to a running viewer, e.g. ``rerun+http://127.0.0.1:9876/proxy``.
     chunk_steps
-        Rows buffered before a chunk is sent (a live viewer updates every chunk).
+        Rows buffered before a chunk is sent (a live viewer updates every chunk). When the run's
+        metadata give its length (``duration``, ``step``) and fewer than ``chunk_steps`` steps
+        would be left after a chunk, they go out with it at the end (the last chunk holds up to
+        ``2 chunk_steps - 1`` rows: rerun's cost is mostly per entity and chunk).
     spawn_port
         Port of the spawned viewer's gRPC server.
     probe_timeout
@@ -110,10 +113,11 @@ class RerunSink:
         self.viewer_url: str | None = None
         self._rec: rr.RecordingStream | None = None
         self._signals: list[Signal] = []
-        self._schema = _scalar_schema([])
+        self._plan: list[Entity] = []
+        self._schema = _scalar_schema([], [])
         self._info = RunInfo()
         self._buf: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self._buffered = 0
+        self._buffered = self._sent = self._expected = 0
         self._pose_idx: tuple[int, int, int] | None = None
         self._outline = top_view.vehicle_outline(*DEFAULT_VEHICLE_SIZE)
         self._last: tuple[int, float] | None = None
@@ -130,8 +134,10 @@ class RerunSink:
         self._signals, self._info = list(signals), info
         self._pose_idx = self._pose_indices(info)
         self._derive(info.layout)
-        self._schema = _scalar_schema(self._signals)
+        self._plan = entity_plan(self._signals, info.layout.paths if info.layout is not None else None)
+        self._schema = _scalar_schema(self._signals, self._plan)
         self._buf, self._buffered, self._previous_xy, self._last = [], 0, None, None
+        self._sent, self._expected = 0, _expected_steps(info)
         self._closed, self._flushing, self._summary, self._status = False, True, None, "running"
         self._synced_at = _time.monotonic()  # the first wait a sync_every after open, not at the first chunk
 
@@ -167,7 +173,8 @@ class RerunSink:
             rec.send_recording_name(info.title)
         self._rec = rec
         self._log_meta("running")
-        rec.send_record_batch(_static_batch(self._signals), index=None)
+        styles = info.layout.styles() if info.layout is not None else {}
+        rec.send_record_batch(_static_batch(self._signals, self._plan, styles), index=None)
         if has_top:
             if "vehicle_size" in info.geometry:
                 self._outline = top_view.vehicle_outline(*(float(v) for v in info.geometry["vehicle_size"]))
@@ -183,8 +190,15 @@ class RerunSink:
             return
         self._buf.append(block)
         self._buffered += len(block[0])
-        if self._buffered >= self.chunk_steps:
+        if self._buffered >= self.chunk_steps and not self._tail_follows():
             self._send()
+
+    def _tail_follows(self) -> bool:
+        """The run's remaining steps (known from its metadata) are fewer than a chunk: they go out with
+        the rows buffered now, as one chunk at close (a run shorter than two chunks is one chunk:
+        rerun's cost is mostly per entity and chunk)."""
+        left = self._expected - self._sent - self._buffered if self._expected else 0
+        return 0 < left < self.chunk_steps and self._buffered < 2 * self.chunk_steps
 
     def close(self, status: str = "ok") -> None:
         """Send what is buffered, log the final status, finalize the file; idempotent.
@@ -239,6 +253,7 @@ class RerunSink:
         step = np.concatenate([b[0] for b in self._buf])
         time = np.concatenate([b[1] for b in self._buf])
         values = np.concatenate([b[2] for b in self._buf])
+        self._sent += self._buffered
         self._buf, self._buffered = [], 0
         if self._derived:
             values = np.column_stack([values] + [values[:, p] - values[:, m].sum(axis=1)
@@ -247,7 +262,7 @@ class RerunSink:
             np.fmin(self._lo, values.min(axis=0), out=self._lo)
             np.fmax(self._hi, values.max(axis=0), out=self._hi)
         ns = np.rint(time * 1e9).astype(np.int64).astype("timedelta64[ns]")
-        columns = [pa.array(step), pa.array(ns)] + [pa.array(v) for v in np.ascontiguousarray(values.T)]
+        columns = [pa.array(step), pa.array(ns)] + _scalar_columns(values, self._plan)
         if self._pose_idx is not None:
             columns += self._pose_arrays(values)
         batch = pa.RecordBatch.from_arrays(columns, schema=self._schema)
@@ -354,40 +369,113 @@ class RerunSink:
         return tuple(index[p] for p in info.pose)  # type: ignore[return-value]
 
 
-def _static_batch(signals: Sequence[Signal]) -> pa.RecordBatch:
-    """One row of every signal's static description, sent as one batch (rerun makes a chunk per entity).
+def _static_batch(signals: Sequence[Signal], plan: Sequence[Entity],
+                  styles: Mapping[str, tuple[str, tuple[int, int, int] | None]] | None = None) -> pa.RecordBatch:
+    """One row of every entity's static description, sent as one batch (rerun makes a chunk per entity).
 
-    Per entity the legend name (``SeriesLines:names``) and, as ``rr.AnyValues`` logs them,
-    ``unit``, ``description``, ``group`` and ``truth`` (strings, ``""`` when there is none).
-    All values are one Arrow array, each column a one-row slice of it (no per-value conversion).
+    Per entity, one value per instance (its signals, :func:`fmu_driver.record.layout.entity_plan`):
+    the legend names (``SeriesLines:names``; a drawn signal's name and colour in the task layout,
+    ``styles``, else :func:`series_name`, or for a bundle the last part of the path and the unit)
+    and, as ``rr.AnyValues`` logs them, ``unit``, ``description``, ``group`` and ``truth`` (strings,
+    ``""`` when there is none); a bundle also ``signals``, the signal path of each instance. Every
+    column is a one-row list array over one flat Arrow array (no per-value conversion).
     """
+    styles = styles or {}
     names = {"SeriesLines:names": {"rerun:archetype": "rerun.archetypes.SeriesLines",
                                    "rerun:component_type": "rerun.components.Name"}}
-    fields, values = [], []
-    for s in signals:
-        for component, value in (("SeriesLines:names", series_name(s)), ("unit", s.unit),
-                                 ("description", s.description), ("group", group_of(s)), ("truth", s.truth)):
-            meta = {"rerun:kind": "data", "rerun:entity_path": s.path, "rerun:component": component,
+    fields, values, offsets = [], [], [0]
+    colors: list[tuple[pa.Field, list[int]]] = []
+    for e in plan:
+        members = [signals[i] for i in e.index]
+        legend = [_legend(s, e.bundle, styles) for s in members]
+        columns = [("SeriesLines:names", [n for n, _ in legend]), ("unit", [s.unit for s in members]),
+                   ("description", [s.description for s in members]), ("group", [group_of(s) for s in members]),
+                   ("truth", [s.truth for s in members])]
+        if e.bundle:
+            columns.append(("signals", [s.path for s in members]))
+        for component, strings in columns:
+            meta = {"rerun:kind": "data", "rerun:entity_path": e.path, "rerun:component": component,
                     **names.get(component, {})}
-            fields.append(pa.field(f"{s.path}:{component}", pa.utf8(), metadata=meta))
-            values.append(value or "")
+            fields.append(pa.field(f"{e.path}:{component}", _UTF8_LIST, metadata=meta))
+            values += [v or "" for v in strings]
+            offsets.append(len(values))
+        if all(c is not None for _, c in legend):
+            colors.append((_color_field(e.path), [_rgba(c) for _, c in legend]))  # type: ignore[arg-type]
     flat = pa.array(values, type=pa.utf8())
-    return pa.RecordBatch.from_arrays([flat.slice(i, 1) for i in range(len(values))], schema=pa.schema(fields))
+    arrays = [pa.ListArray.from_arrays(pa.array([0, b - a], type=pa.int32()), flat.slice(a, b - a), type=_UTF8_LIST)
+              for a, b in zip(offsets[:-1], offsets[1:])]
+    for field, rgba in colors:
+        fields.append(field)
+        arrays.append(pa.array([rgba], type=field.type))
+    return pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields))
 
 
-def _scalar_schema(signals: Sequence[Signal]) -> pa.Schema:
-    """Arrow schema of a chunk of all scalar series: the two timelines, one ``Scalars`` column per entity."""
+_UTF8_LIST = pa.list_(pa.field("item", pa.utf8(), nullable=False))
+_F64_LIST = pa.list_(pa.field("item", pa.float64(), nullable=False))
+
+
+def _legend(s: Signal, bundle: bool, styles: Mapping[str, tuple[str, tuple[int, int, int] | None]]
+            ) -> tuple[str, tuple[int, int, int] | None]:
+    if s.path in styles:
+        return styles[s.path]
+    if bundle:
+        last = s.path.rsplit("/", 1)[-1]
+        return (f"{last} [{s.unit}]" if s.unit else last), None
+    return series_name(s), None
+
+
+def _rgba(color: tuple[int, int, int]) -> int:
+    """rerun's ``Color``: 0xRRGGBBAA."""
+    r, g, b = (int(c) for c in color[:3])
+    return (r << 24) | (g << 16) | (b << 8) | 0xFF
+
+
+def _color_field(path: str) -> pa.Field:
+    return pa.field(f"{path}:SeriesLines:colors", pa.list_(pa.field("item", pa.uint32(), nullable=False)), metadata={
+        "rerun:kind": "data", "rerun:entity_path": path, "rerun:archetype": "rerun.archetypes.SeriesLines",
+        "rerun:component": "SeriesLines:colors", "rerun:component_type": "rerun.components.Color"})
+
+
+def _scalar_schema(signals: Sequence[Signal], plan: Sequence[Entity]) -> pa.Schema:
+    """Arrow schema of a chunk of all scalar series: the two timelines, one ``Scalars`` column per
+    entity (float64; a bundle's a list of one value per instance)."""
     fields = [pa.field("step", pa.int64()), pa.field("sim_time", pa.duration("ns"))]
-    for s in signals:
+    for e in plan:
         meta = {
             "rerun:kind": "data",
-            "rerun:entity_path": s.path,
+            "rerun:entity_path": e.path,
             "rerun:archetype": "rerun.archetypes.Scalars",
             "rerun:component": "Scalars:scalars",
             "rerun:component_type": "rerun.components.Scalar",
         }
-        fields.append(pa.field(f"{s.path}:Scalars:scalars", pa.float64(), metadata=meta))
+        fields.append(pa.field(f"{e.path}:Scalars:scalars", _F64_LIST if e.bundle else pa.float64(), metadata=meta))
     return pa.schema(fields)
+
+
+def _scalar_columns(values: np.ndarray, plan: Sequence[Entity]) -> list[pa.Array]:
+    """The ``Scalars`` column of every entity of ``plan`` for a chunk of rows ``values`` (n, signals)."""
+    n = len(values)
+    columns_t = np.ascontiguousarray(values.T)
+    out: list[pa.Array] = []
+    for e in plan:
+        if not e.bundle:
+            out.append(pa.array(columns_t[e.index[0]]))
+            continue
+        k = len(e.index)
+        flat = np.ascontiguousarray(values[:, list(e.index)]).ravel()  # row-major: a row's instances together
+        out.append(pa.ListArray.from_arrays(pa.array(np.arange(0, n * k + 1, k, dtype=np.int32)), pa.array(flat),
+                                            type=_F64_LIST))
+    return out
+
+
+def _expected_steps(info: RunInfo) -> int:
+    """The run's steps from its metadata (``duration`` / ``step``; 0: not known)."""
+    duration = _duration(info)
+    try:
+        step = float(info.metadata["step"])
+    except (KeyError, TypeError, ValueError):
+        return 0
+    return int(round(duration / step)) if duration and step > 0 else 0
 
 
 def _duration(info: RunInfo) -> float | None:
@@ -418,24 +506,36 @@ class RecordedSeries:
 
 
 def read_scalar_series(path: str | os.PathLike[str]) -> dict[str, RecordedSeries]:
-    """Every ``Scalars`` entity of a ``.rrd`` file, sorted by step (via ``rerun.chunk.RrdReader``)."""
+    """Every signal recorded as ``Scalars`` in a ``.rrd`` file, sorted by step (via ``rerun.chunk.RrdReader``).
+
+    Keyed by signal path: the instances of a bundled entity (:func:`fmu_driver.record.layout.entity_plan`)
+    are named by its static ``signals`` component.
+    """
     from rerun.chunk import RrdReader
 
+    members: dict[str, list[str]] = {}
     parts: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
     for chunk in RrdReader(path).stream().to_chunks():
-        if chunk.is_static:
-            continue
         batch = chunk.to_record_batch()
         names = batch.schema.names
+        if chunk.is_static:
+            if "signals" in names:
+                members[chunk.entity_path] = batch.column("signals").to_pylist()[-1]
+            continue
         if "Scalars:scalars" not in names or "step" not in names or "sim_time" not in names:
             continue
         step = batch.column("step").to_numpy()
         time_ns = batch.column("sim_time").cast("int64").to_numpy()
-        values = batch.column("Scalars:scalars").flatten().to_numpy()
+        values = batch.column("Scalars:scalars").flatten().to_numpy().reshape(len(step), -1)
         parts.setdefault(chunk.entity_path, []).append((step, time_ns, values))
     out = {}
     for entity, pieces in parts.items():
         step, time_ns, values = (np.concatenate(p) for p in zip(*pieces))
         order = np.argsort(step, kind="stable")
-        out[entity] = RecordedSeries(step[order], time_ns[order], values[order])
+        paths = members.get(entity, [entity])
+        if values.shape[1] != len(paths):
+            raise ValueError(f"{path}: entity {entity} has {values.shape[1]} scalars a row, "
+                             f"its static 'signals' names {len(paths)}")
+        for j, p in enumerate(paths):
+            out[p] = RecordedSeries(step[order], time_ns[order], values[order, j])
     return out
