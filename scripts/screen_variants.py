@@ -53,7 +53,7 @@ def run(args) -> int:
 
     out = Path(args.out)
     done = {(r["subject"], r["condition"], str(r["signal"])) for r in _load(out)}
-    kw = dict(maxiter=args.maxiter, popsize=args.popsize, n_polish=args.n_polish,
+    kw = dict(maxiter=args.maxiter, popsize=args.popsize or None, n_polish=args.n_polish,
               polish_maxiter=args.polish_maxiter, workers=1, seed=args.seed)
     runs = ["avg"] if args.signals == "avg" else [0, 1, 2, 3, 4]
 
@@ -92,7 +92,28 @@ def table(args) -> int:
         rows = [r for r in rows if (r["signal"] == "avg") == (args.kind == "avg")]
     rows = [r for r in rows if all(v in r for v in args.variants)]
     print(variants.markdown(rows, tuple(args.variants)))
+    if args.compare:
+        print()
+        print(compare(rows, *args.compare))
     return 0
+
+
+def compare(rows: list[dict], a: str, b: str) -> str:
+    """Per-fit ``b - a`` (VAF points) by condition: mean, [min, max], fits with ``b`` ahead by more
+    than 0.01 point, and mean dBIC of ``b`` against ``a`` (:func:`variants.delta_bic`)."""
+    import numpy as np
+
+    from fmu_driver.identify.variants import delta_bic
+
+    out = [f"| C | n | {b} - {a} mean [min, max] | {b} > {a} + 0.01 | mean dBIC {b} vs {a} |", "|---|---|---|---|---|"]
+    for c in sorted({r["condition"] for r in rows}):
+        rc = [r for r in rows if r["condition"] == c and "vaf" in r.get(a, {}) and "vaf" in r.get(b, {})]
+        if not rc:
+            continue
+        d = [r[b]["vaf"] - r[a]["vaf"] for r in rc]
+        bic = [delta_bic(r[b]["vaf_excited"], r[a]["vaf_excited"], r[b]["k"], r[a]["k"], r["m"]) for r in rc]
+        out.append(f"| C{c} | {len(rc)} | {np.mean(d):+.3f} [{min(d):+.3f}, {max(d):+.3f}] | {sum(x > 0.01 for x in d)} | {np.mean(bic):+.1f} |")
+    return "\n".join(out)
 
 
 def main(argv=None) -> int:
@@ -105,13 +126,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="rows.jsonl")
     ap.add_argument("--maxiter", type=int, default=3, help="DE generations of each fit")
     ap.add_argument("--avg-maxiter", type=int, default=5, help="DE generations of the run-average start fits")
-    ap.add_argument("--popsize", type=int, default=2, help="DE population multiplier (population = popsize x free)")
+    ap.add_argument("--popsize", type=int, default=2, help="DE population multiplier (population = popsize x free; 0: fit's default, a population of ~100)")
     ap.add_argument("--n-polish", type=int, default=1)
     ap.add_argument("--polish-maxiter", type=int, default=60)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--nested-at", nargs="+", type=float, default=[1.0, 0.7, 0.5],
                     help="starts of rate: the paper fit with V_r at these positions of its log box (1 = upper bound)")
     ap.add_argument("--table", metavar="ROWS", help="print the Markdown table of a rows file instead of fitting")
+    ap.add_argument("--compare", nargs=2, metavar=("A", "B"), help="with --table: also the per-fit B - A by condition")
     ap.add_argument("--kind", choices=("all", "single", "avg"), default="all", help="rows kept by --table")
     args = ap.parse_args(argv)
     if args.table:
