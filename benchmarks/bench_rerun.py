@@ -2,7 +2,9 @@
 
 Usage::
 
-    python benchmarks/bench_rerun.py [--steps 9000] [--signals 40] [--chunk-steps 1000] [--top-view] [--repeats 5]
+    python benchmarks/bench_rerun.py --all        # issue 17's target: pitch and every bundled driving scenario
+    python benchmarks/bench_rerun.py [--scenario FILE ...] [--chunk-steps 1000] [--repeats 5]
+    python benchmarks/bench_rerun.py --synthetic [--steps 9000] [--signals 40] [--top-view]
 
 The run is any callable ``run_scenario(sinks) -> simulated seconds`` that opens the sinks,
 writes its blocks and closes them (the Sink protocol of ``fmu_driver.record.sink``). The
@@ -11,7 +13,8 @@ by seeded white noise, stepped one step at a time in numpy (dt = 0.01 s), handed
 the master does. To measure a real scenario, pass another callable to :func:`compare`
 (e.g. the 90 s pitch-tracking scenario through the master).
 
-Reported, each configuration the best of ``--repeats`` runs, interleaved in one process:
+Reported, each configuration the best of ``--repeats`` runs, interleaved in one process after
+one untimed warm-up run (imports, FMU builds):
 wall time and the process's CPU time (all threads; less disturbed by other processes on a
 loaded machine), their ratios to the run without sinks, overhead per step, recording size per
 simulated minute, and the load average.
@@ -75,24 +78,34 @@ def synthetic_scenario(
     return run
 
 
-def pitch_scenario(path: Path | None = None) -> RunScenario:
+def pitch_scenario(path: Path | None = None) -> RunScenario:  # any scenario file, despite the name
     """A scenario through the master, built and run per call; default the bundled 90 s pitch
     tracking (h = 0.01 s). With the rerun sink its task layout is recorded too: the derived
     estimate-minus-truth series and, for a driving scenario, the top and side views per step."""
     from fmu_driver.scenario import build, load
 
-    sc = load(path or Path(__file__).resolve().parents[1] / "scenarios" / "pitch_tracking.toml")
+    sc = load(path or SCENARIOS / "pitch_tracking.toml")
 
     def run(sinks: Sequence[Sink]) -> float:
         build(sc, progress=False).master().run(sc.run["duration"], sinks=list(sinks))
         return sc.run["duration"]
 
     run.n_steps = int(round(sc.run["duration"] / sc.step))  # type: ignore[attr-defined]
+    run.step = sc.step  # type: ignore[attr-defined]
+    run.top_view = sc.driver.get("task") == "driving"  # type: ignore[attr-defined]
     return run
 
 
-def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, repeats: int = 5) -> list[dict]:
-    """Time ``run_scenario`` without sinks, with the rerun file sink, with the results file, with both."""
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+#: ``--all``: the pitch run and every bundled driving scenario (issue 17, point 5)
+ALL = ("pitch_tracking", "lane_keeping_crosswind", "iso3888_linear", "iso3888_nonlinear", "iso3888_low_friction")
+TARGET = 1.3
+
+
+def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, repeats: int = 5,
+            only_rerun: bool = False) -> list[dict]:
+    """Time ``run_scenario`` without sinks, with the rerun file sink, with the results file, with both
+    (``only_rerun``: the first two)."""
     configs: dict[str, Callable[[Path], list[Sink]]] = {
         "no sink": lambda d: [],
         "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
@@ -100,11 +113,15 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
         "results file": lambda d: [ResultsSink(d / "results.parquet")],
         "rerun + results": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps), ResultsSink(d / "results.parquet")],
     }
+    if only_rerun:
+        configs = {k: configs[k] for k in ("no sink", "rerun file")}
     best = {name: np.inf for name in configs}
     best_cpu = {name: np.inf for name in configs}
     sizes: dict[str, dict[str, int]] = {}
     sim_s = 0.0
     with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "warm-up").mkdir()
+        run_scenario(configs["rerun file"](Path(tmp) / "warm-up"))  # untimed: imports, FMU builds, caches
         for r in range(repeats):
             for name, make in configs.items():
                 out = Path(tmp) / f"{name.replace(' ', '_')}_{r}"
@@ -131,6 +148,18 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
     return rows
 
 
+def _table(rows: list[dict]) -> None:
+    print("| sinks | wall [s] | ratio to no sink | CPU [s] | CPU ratio | overhead [us/step] | files [MB per sim. minute] |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['config']} | {r['wall_s']:.3f} | {r['ratio']:.2f} | {r['cpu_s']:.3f} | {r['cpu_ratio']:.2f} | "
+              f"{r['overhead_us_per_step']:.1f} | {r['MB_per_sim_min']:.2f} |")
+
+
+def _load() -> str:
+    return " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=9000)
@@ -140,28 +169,45 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--top-view", action="store_true", help="a driving task: pose and trajectory in /top")
     p.add_argument("--synthetic", action="store_true",
                    help="a synthetic LTI run instead of the 90 s pitch-tracking scenario (the default)")
-    p.add_argument("--scenario", type=Path, help="another scenario file (e.g. scenarios/lane_keeping_crosswind.toml)")
+    p.add_argument("--scenario", type=Path, nargs="+",
+                   help="other scenario files (e.g. scenarios/lane_keeping_crosswind.toml)")
+    p.add_argument("--all", action="store_true",
+                   help=f"issue 17's target: rerun file on vs off for {', '.join(ALL)}, one summary table")
     args = p.parse_args(argv)
+    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+          f"rerun chunk_steps = {args.chunk_steps}, best of {args.repeats} (configurations interleaved); CPU time "
+          f"is the process's, all threads (less disturbed by other processes than wall time)")
     if args.synthetic:
         run = synthetic_scenario(args.steps, args.signals, top_view=args.top_view)
-    else:
-        run = pitch_scenario(args.scenario)
-        args.steps, args.signals = run.n_steps, f"{(args.scenario or Path('pitch_tracking')).stem} scenario"
-    rows = compare(run, args.steps, args.chunk_steps, args.repeats)
-    print(f"# {args.steps} steps x {args.signals} signals, dt = 0.01 s, rerun chunk_steps = {args.chunk_steps}, "
-          f"top view {'on' if args.top_view else 'off'}, "
-          f"best of {args.repeats}; {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}")
-    print(f"# load average {' '.join(f'{v:.2f}' for v in os.getloadavg())} (1, 5, 15 min); CPU time is the "
-          f"process's, all threads (less disturbed by other processes than wall time)")
-    print("| sinks | wall [s] | ratio to no sink | CPU [s] | CPU ratio | overhead [us/step] | files [MB per sim. minute] |")
-    print("|---|---|---|---|---|---|---|")
-    for r in rows:
-        print(f"| {r['config']} | {r['wall_s']:.3f} | {r['ratio']:.2f} | {r['cpu_s']:.3f} | {r['cpu_ratio']:.2f} | "
-              f"{r['overhead_us_per_step']:.1f} | {r['MB_per_sim_min']:.2f} |")
-    rerun = next(r for r in rows if r["config"] == "rerun file")
-    print(f"# target <= 1.3x: met by any run that itself costs >= {rerun['overhead_us_per_step'] / 0.3:.0f} us/step "
-          f"(ratio = 1 + overhead / run cost per step)")
+        print(f"# synthetic: {args.steps} steps x {args.signals} signals, dt = 0.01 s, "
+              f"top view {'on' if args.top_view else 'off'}; load average {_load()} (1, 5, 15 min)")
+        rows = compare(run, args.steps, args.chunk_steps, args.repeats)
+        _table(rows)
+        rerun = next(r for r in rows if r["config"] == "rerun file")
+        print(f"# target <= {TARGET}x: met by any run that itself costs >= "
+              f"{rerun['overhead_us_per_step'] / (TARGET - 1):.0f} us/step (ratio = 1 + overhead / run cost per step)")
+        return
+    files = [SCENARIOS / f"{n}.toml" for n in ALL] if args.all else (args.scenario or [SCENARIOS / "pitch_tracking.toml"])
+    summary = []
+    for f in files:
+        run = pitch_scenario(f)
+        load0 = _load()
+        rows = compare(run, run.n_steps, args.chunk_steps, args.repeats, only_rerun=args.all)
+        print(f"\n## {f.stem}: {run.n_steps} steps of {run.step:g} s, top view {'on' if run.top_view else 'off'}; "
+              f"load average {load0} before, {_load()} after (1, 5, 15 min)")
+        _table(rows)
+        base, rerun = rows[0], next(r for r in rows if r["config"] == "rerun file")
+        summary.append((f.stem, run.n_steps, base, rerun, load0))
+    print(f"\n## rerun file sink on vs off (issue 17, point 5: <= {TARGET}x)\n")
+    print("| scenario | steps | no sink: wall [ms] / CPU [ms] | rerun file: wall ratio | CPU ratio | "
+          "sink cost: wall [ms] / CPU [ms] | files [MB per sim. minute] | load average (1 min) | <= 1.3x |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, n, base, rerun, load0 in summary:
+        met = "met" if rerun["ratio"] <= TARGET else "NOT met"
+        print(f"| {name} | {n} | {base['wall_s'] * 1e3:.0f} / {base['cpu_s'] * 1e3:.0f} | {rerun['ratio']:.2f} | "
+              f"{rerun['cpu_ratio']:.2f} | {(rerun['wall_s'] - base['wall_s']) * 1e3:.0f} / "
+              f"{(rerun['cpu_s'] - base['cpu_s']) * 1e3:.0f} | {rerun['MB_per_sim_min']:.2f} | "
+              f"{load0.split()[0]} | {met} (wall) |")
 
 
 if __name__ == "__main__":
