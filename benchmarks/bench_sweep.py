@@ -2,7 +2,7 @@
 workers and on a 2-worker Dask LocalCluster; the sweep's own overhead per run; Dask's per-task
 overhead, and from it where the scheduler would become the limit.
 
-Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct 40]``.
+Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct 40] [--repeat 1]``.
 
 * **the run itself**: ``fmu_driver.runner.run_scenario`` (what every sweep task calls) on the
   same resolved scenarios, in a loop in this process, warmed up (``--direct`` of them);
@@ -14,9 +14,23 @@ Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct
 * **gap per run** = steady wall x workers / runs - task: a worker's time per run outside its
   task (dispatch, pickling, the client writing the row, idle);
 * **sweep overhead per run** = gap + the expansion and checks of the sweep file per run;
-* **Dask per task**: ``--tasks`` no-op tasks on the LocalCluster, wall / tasks.
+* **Dask per task**: ``--tasks`` no-op tasks on the LocalCluster, wall / tasks;
+* **a run on a worker vs the plain process**: ``--overhead`` runs, one at a time, alternated
+  between this process, a cluster worker set up as the sweep sets it up
+  (:class:`fmu_driver.sweep.dask_plugin.SweepPlugin`) and one as Dask leaves it (``run_task``
+  each, the same scenario in each round): median wall and CPU time (this thread's here; the
+  whole worker process's there, its event loop and profiler included), minor page faults and
+  system time. Only one run executes at a time, so the ratios show the worker's own overhead
+  even on a loaded machine, where the 2-vs-1 speed-ups mostly show the load.
 
-Prints a Markdown table (benchmarks/README.md) and the machine's load average before and after.
+The cluster is a ``LocalCluster`` with Dask's default configuration (processes, one thread per
+worker): what a user who starts one gets; the sweep itself sets the workers up (profiler
+paused, malloc keeps freed memory) and sends the runs in batches
+(:class:`fmu_driver.sweep.engines.DaskCluster`). The row *one run per task, workers as Dask
+leaves them* is the same cluster driven as before both (``--no-baseline`` leaves it out).
+
+Prints a Markdown table (benchmarks/README.md), the figures the issue's targets name, and the
+machine's load average before and after.
 """
 
 from __future__ import annotations
@@ -69,7 +83,7 @@ def direct(sweep: Path, n: int) -> float:
     return wall / n
 
 
-def sweep(sweep_path: Path, out: Path, workers: int, scheduler=None) -> dict:
+def sweep(sweep_path: Path, out: Path, workers: int | None, scheduler=None) -> dict:
     """One sweep into ``out``: total, start and steady wall, runs, the rows' mean task time."""
     from fmu_driver.sweep import run_sweep
 
@@ -82,6 +96,61 @@ def sweep(sweep_path: Path, out: Path, workers: int, scheduler=None) -> dict:
     start = stamps[0][0] - stamps[0][1]
     return {"total": total, "start": start, "steady": total - start, "runs": result.ran,
             "task": sum(w for _, w in stamps) / len(stamps)}
+
+
+def timed_task(task: dict, thread: bool = False) -> tuple[str, float, float, int, float]:
+    """``run_task`` on ``task``: status, wall time, CPU time (of this process, all its threads; of
+    this thread if ``thread``), minor page faults and system time of the process."""
+    import resource
+
+    from fmu_driver.sweep.worker import run_task
+
+    clock = time.thread_time if thread else time.process_time
+    r0, t0, c0 = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter(), clock()
+    row = run_task(task, {})
+    t1, c1, r1 = time.perf_counter(), clock(), resource.getrusage(resource.RUSAGE_SELF)
+    return row["status"], t1 - t0, c1 - c0, r1.ru_minflt - r0.ru_minflt, r1.ru_stime - r0.ru_stime
+
+
+def worker_overhead(client, sweep_path: Path, n: int) -> dict[str, tuple[float, ...]]:
+    """Medians of one run here, on a worker set up as the sweep sets it up, on one as Dask leaves it.
+
+    The rounds alternate the three, one run at a time, each round on its own scenario of the
+    sweep: wall, CPU, page faults, system time.
+    """
+    import statistics
+
+    from fmu_driver.sweep import expand, load_sweep
+    from fmu_driver.sweep.dask_plugin import SweepPlugin
+    from fmu_driver.sweep.worker import warm_up
+
+    sw = load_sweep(sweep_path)
+    specs, _ = expand(sw)
+    tasks = [{"id": s.id, "doc": s.doc, "base": str(sw.base), "files": s.files, "traces": False,
+              "supervised": False} for s in specs[:n + 1]]
+    tuned, plain = sorted(client.scheduler_info()["workers"])[:2]
+
+    def setup(dask_worker):
+        SweepPlugin().setup(dask_worker)
+
+    def teardown(dask_worker):
+        SweepPlugin().teardown(dask_worker)
+
+    client.run(warm_up)
+    client.run(setup, workers=[tuned])
+    try:
+        for w in (tuned, plain):  # each worker's first run (its FMU build or cache look-up) untimed
+            client.submit(timed_task, tasks[0], workers=[w], pure=False).result()
+        timed_task(tasks[0], True)
+        times: dict[str, list] = {"here": [], "tuned": [], "plain": []}
+        for t in tasks[1:]:
+            times["here"].append(timed_task(t, True))
+            for name, w in (("tuned", tuned), ("plain", plain)):
+                times[name].append(client.submit(timed_task, t, workers=[w], pure=False).result())
+    finally:
+        client.run(teardown, workers=[tuned])
+    assert all(r[0] == "ok" for v in times.values() for r in v)
+    return {k: tuple(statistics.median(r[i] for r in v) for i in range(1, 5)) for k, v in times.items()}
 
 
 def dask_per_task(client, n: int) -> float:
@@ -100,27 +169,46 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=60.0, help="run.duration [s] (the scenario's: 60)")
     ap.add_argument("--direct", type=int, default=40, help="runs timed in this process for 'the run itself'")
     ap.add_argument("--tasks", type=int, default=5000, help="no-op Dask tasks for the per-task overhead")
+    ap.add_argument("--overhead", type=int, default=20, help="rounds of the run-on-a-worker vs plain-process timing")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of the four sweeps, alternated; each "
+                    "engine's best round is shown (a loaded machine: take 3)")
+    ap.add_argument("--no-baseline", action="store_true", help="leave out the cluster sweep as before "
+                    "(one run per task, workers as Dask leaves them)")
     args = ap.parse_args()
     load0 = os.getloadavg()
     folder = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     f = sweep_file(folder, args.runs, args.duration)
     t_run = direct(f, args.direct)
     from fmu_driver.sweep import expand, load_sweep
+    from fmu_driver.sweep.engines import DaskCluster
 
     t0 = time.perf_counter()
     expand(load_sweep(f))
     t_expand = time.perf_counter() - t0
-    res = {}
-    for w in (1, 2):
-        res[f"local {w}"] = sweep(f, folder / f"local{w}", w)
-    import dask
     import distributed
 
-    with dask.config.set({"distributed.admin.system-monitor.interval": "1s"}):
+    rounds: list[dict] = []
+    sizes: list[int] = []
+    for k in range(args.repeat):
+        res = {}
+        for w in (1, 2):
+            res[f"local pool, {w} worker{'s' * (w > 1)}"] = sweep(f, folder / f"local{w}-{k}", w)
+        # a cluster of its own per round, up only while it is measured (an idle cluster costs the others CPU)
         with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None,
                                       silence_logs=40) as cluster, distributed.Client(cluster) as client:
-            res["cluster 2"] = sweep(f, folder / "cluster2", 2, scheduler=client)
-            per_task = dask_per_task(client, args.tasks)
+            engine = DaskCluster(client)  # what run_sweep(scheduler=client) and --scheduler use
+            before = DaskCluster(client, batch_seconds=0, tune_workers=False)
+            order = [("Dask LocalCluster, 2 workers", engine)]
+            if not args.no_baseline:
+                order.append(("same, one run per task, workers as Dask leaves them", before))
+            for i, (name, eng) in enumerate(order if k % 2 == 0 else order[::-1]):
+                res[name] = sweep(f, folder / f"cluster{i}-{k}", None, scheduler=eng)
+            sizes = [len(b) for b in engine.batches]
+            if k == args.repeat - 1:
+                over = worker_overhead(client, f, args.overhead)
+                per_task = dask_per_task(client, args.tasks)
+        rounds.append(res)
+    res = {name: min((r[name] for r in rounds), key=lambda r: r["steady"] / r["runs"]) for name in rounds[0]}
     load1 = os.getloadavg()
     shutil.rmtree(folder, ignore_errors=True)
 
@@ -129,25 +217,54 @@ def main() -> None:
           f"after {load1[0]:.1f} / {load1[1]:.1f}")
     print(f"the run itself (run_scenario in this process, mean of {args.direct}): {t_run * 1e3:.0f} ms; "
           f"expansion and checks of the sweep: {t_expand / args.runs * 1e3:.1f} ms per run")
+    print(f"the cluster sweep's Dask tasks: {len(sizes)} for {sum(sizes)} runs, {min(sizes)}-{max(sizes)} runs each")
     print()
+    if args.repeat > 1:
+        print(f"best of {args.repeat} rounds (steady wall per run); the rounds' steady speed-ups vs the same "
+              "round's 1 local worker:")
+        for name in rounds[0]:
+            print(f"  {name}: " + ", ".join(f"{r['local pool, 1 worker']['steady'] / r[name]['steady']:.2f}x"
+                                           for r in rounds))
     print("| engine | wall [s] | start [s] | steady wall per run [ms] | speed-up vs 1 local worker, steady (total) "
           "| task on the worker per run [ms] | gap per run [ms] | sweep overhead per run |")
     print("|---|---|---|---|---|---|---|---|")
-    base = res["local 1"]
+    base = res["local pool, 1 worker"]
+    figures = {}
     for name, r in res.items():
-        w = int(name.split()[-1])
+        w = 1 if name.endswith("1 worker") else 2
         per = r["steady"] / r["runs"]
         gap = per * w - r["task"]  # a worker's time per run not spent in its task: dispatch, rows, idle
-        over = gap + t_expand / args.runs
-        print(f"| {name} worker{'s' * (w > 1)} | {r['total']:.1f} | {r['start']:.1f} | {per * 1e3:.0f} | "
+        o = gap + t_expand / args.runs
+        figures[name] = (base["steady"] / r["steady"], o / t_run)
+        print(f"| {name} | {r['total']:.1f} | {r['start']:.1f} | {per * 1e3:.0f} | "
               f"{base['steady'] / r['steady']:.2f}x ({base['total'] / r['total']:.2f}x) | {r['task'] * 1e3:.0f} | "
-              f"{gap * 1e3:.1f} | {over * 1e3:.1f} ms = {over / t_run:.1%} of the run |")
+              f"{gap * 1e3:.1f} | {o * 1e3:.1f} ms = {o / t_run:.1%} of the run |")
+    print()
+    here = over["here"]
+    print(f"a run on a worker vs in the plain process (median of {args.overhead}, one run at a time, alternated; "
+          "CPU: this thread here, the whole worker process there):")
+    print("| where | wall [ms] | CPU [ms] | wall / plain process | CPU / plain process | minor page faults | "
+          "system time [ms] |")
+    print("|---|---|---|---|---|---|---|")
+    for name, label in (("here", "plain process"), ("tuned", "cluster worker as the sweep sets it up (profiler "
+                        "paused, malloc keeps freed memory)"), ("plain", "cluster worker as Dask leaves it")):
+        wall, cpu, faults, system = over[name]
+        print(f"| {label} | {wall * 1e3:.1f} | {cpu * 1e3:.1f} | {wall / here[0]:.3f} | {cpu / here[1]:.3f} | "
+              f"{faults:.0f} | {system * 1e3:.1f} |")
     print()
     rate = 1.0 / per_task
     print(f"Dask per-task overhead (LocalCluster, 2 workers, {args.tasks} no-op tasks, client.map + gather): "
           f"{per_task * 1e6:.0f} us -> {rate:.0f} tasks/s")
-    print(f"on paper, 100 workers at {t_run * 1e3:.0f} ms per run: {100 * 3600 / t_run:.3g} runs/h; the scheduler "
-          f"limits when workers / run time > tasks/s, at about {rate * t_run:.0f} workers here")
+    print(f"on paper, 100 workers at {t_run * 1e3:.0f} ms per run: {100 * 3600 / t_run:.3g} runs/h; with one run "
+          f"per task the scheduler limits when workers / run time > tasks/s, at about {rate * t_run:.0f} workers "
+          f"here; with the sweep's batches of ~{engine.batch_seconds:g} s, at about {rate * engine.batch_seconds:.0f}")
+    print()
+    print("targets (issue 15; steady speed-up: per run, the start of the pool or of the workers' imports excluded):")
+    for name, limit in (("local pool, 2 workers", None), ("Dask LocalCluster, 2 workers", None)):
+        speed, o = figures[name]
+        print(f"  {name} vs 1 local worker: {speed:.2f}x (>= 1.8x: {'met' if speed >= 1.8 else 'NOT met'}); "
+              f"sweep overhead {o:.1%} of the run (< 5 %: {'met' if o < 0.05 else 'NOT met'})")
+    print(f"  load average now {os.getloadavg()[0]:.1f} (speed-ups need two free cores; the lead measures quiet)")
 
 
 if __name__ == "__main__":

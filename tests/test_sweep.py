@@ -317,3 +317,63 @@ def test_ctrl_c_keeps_the_completed_rows_and_the_next_invocation_resumes(tmp_pat
     assert len(rows) == 24 and 3 <= len(done) < 24 and all(r["status"] in ("ok", "pending") for r in rows)
     resumed = run_sweep(f, workers=2)
     assert resumed.failed == 0 and resumed.ran + resumed.skipped == 24 and resumed.skipped >= len(done)
+
+
+def test_batch_size_takes_a_share_of_what_is_left_capped_by_the_time_target():
+    from fmu_driver.sweep.engines import batch_size
+
+    assert batch_size(196, 4, None) == 1  # nothing timed yet: one run
+    assert batch_size(196, 4, 0.1) == 5  # 0.5 s of 0.1 s runs
+    assert batch_size(196, 4, 0.01) == math.ceil(196 / 8)  # short runs: a share of what is left
+    assert [batch_size(r, 4, 0.001) for r in (40, 16, 9, 8, 1)] == [5, 2, 2, 1, 1]
+    assert batch_size(100, 4, 2.0) == 1 and batch_size(100, 4, 0.1, seconds=0) == 1  # long runs; batching off
+
+
+def test_a_failing_run_in_a_batch_is_its_own_row_and_its_batch_mates_run(tmp_path):
+    """run_batch (what a Dask task runs) on [ok, bad, ok]: one row each, in order, the bad one failed alone."""
+    from fmu_driver.sweep.worker import run_batch
+
+    sw = load_sweep(write(tmp_path, 'base = "lane_keeping_crosswind"\n[grid]\n'
+                          '"vehicle.start.U" = [20.0, "fast", 25.0]\n"run.duration" = [1.0]\n'))
+    specs, blobs = expand(sw)
+    tasks = [{"id": s.id, "doc": s.doc, "base": str(sw.base), "files": s.files, "traces": False,
+              "supervised": False} for s in specs]
+    rows = run_batch(tasks, blobs)
+    assert [r["id"] for r in rows] == [s.id for s in specs]
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok"] and "'fast'" in rows[1]["error"]
+    assert rows[0]["rms_path_error"] > 0 and rows[2]["rms_path_error"] > 0 and math.isnan(rows[1]["rms_path_error"])
+
+
+def test_keep_freed_memory_cuts_page_faults_of_a_run_under_the_dask_nanny_setting(tmp_path):
+    """A process started with the nanny's MALLOC_TRIM_THRESHOLD_=65536 page-faults several times
+    more per run than one whose thresholds keep_freed_memory set (glibc; measured with getrusage)."""
+    import platform
+    import subprocess
+    import sys
+
+    if not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc":
+        pytest.skip("glibc's mallopt only")
+    f = write(tmp_path, 'base = "lane_keeping_crosswind"\n[grid]\n"run.duration" = [20.0]\n[random]\nn = 4\n'
+              'seed = 3\n"run.seed" = { dist = "integers", low = 0, high = 1000 }\n')
+    probe = f'''
+import resource, sys
+from fmu_driver.sweep import expand, load_sweep
+from fmu_driver.sweep.worker import keep_freed_memory, run_task
+if sys.argv[1] == "keep":
+    assert keep_freed_memory()
+sw = load_sweep({str(f)!r})
+specs, blobs = expand(sw)
+tasks = [{{"id": s.id, "doc": s.doc, "base": str(sw.base), "files": s.files, "traces": False,
+          "supervised": False}} for s in specs]
+run_task(tasks[0], blobs)
+faults = []
+for t in tasks[1:]:
+    r0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    assert run_task(t, blobs)["status"] == "ok"
+    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - r0)
+print(min(faults))
+'''
+    env = {**__import__("os").environ, "MALLOC_TRIM_THRESHOLD_": "65536"}
+    nanny, kept = (int(subprocess.run([sys.executable, "-c", probe, how], env=env, capture_output=True, text=True,
+                                      check=True).stdout.split()[-1]) for how in ("nanny", "keep"))
+    assert kept * 3 < nanny, (kept, nanny)

@@ -103,8 +103,9 @@ def test_a_failing_run_is_recorded_on_the_cluster(client, tmp_path):
 
 
 def test_a_worker_killed_mid_sweep_loses_no_completed_row(local24, client, tmp_path):
-    """Kill one worker process (as the OOM killer would) once some rows are in: the cluster
-    reruns its task on a worker the nanny restarts; every row written before stays as it was."""
+    """Kill one worker process (as the OOM killer would) once some rows are in: the runs of the
+    batch it held are sent again, alone (allowed-failures 0 here: the scheduler gives up on the
+    batch at once); every row written before stays as it was."""
     f, rows = local24
     out = tmp_path / "killed"
     before: dict[str, bytes] = {}
@@ -120,11 +121,19 @@ def test_a_worker_killed_mid_sweep_loses_no_completed_row(local24, client, tmp_p
                 return
             time.sleep(0.02)
 
+    from fmu_driver.sweep.engines import DaskCluster
+
+    engine = DaskCluster(client, batch_seconds=60.0)  # batches by share of what is left, even on a slow machine
     killer = threading.Thread(target=kill_once_rows_exist)
     killer.start()
-    result = run_sweep(f, out, scheduler=client)
+    result = run_sweep(f, out, scheduler=engine)
     killer.join()
     assert 4 <= len(before) < 24, "the kill did not come mid-sweep"
+    # the batches in flight on the dead worker: their runs were sent again alone, each once more
+    sent = [i for b in engine.batches for i in b]
+    retried = {i for i in sent if sent.count(i) > 1}
+    assert retried and all([i] in engine.batches for i in retried), engine.batches
+    assert any(len(b) > 1 and set(b) <= retried for b in engine.batches), engine.batches
     for name, data in before.items():
         assert (out / "runs" / name).read_bytes() == data
     assert all(r["status"] in ("ok", "failed") for r in result.rows)  # none lost, none pending
@@ -132,6 +141,42 @@ def test_a_worker_killed_mid_sweep_loses_no_completed_row(local24, client, tmp_p
     assert len(ok) >= 23, [r["error"] for r in result.rows if r["status"] != "ok"]
     same_rows([r for r in rows if r["id"] in {o["id"] for o in ok}], [r for r in table(out) if r["status"] == "ok"])
     client.wait_for_workers(2, timeout=60)
+
+
+def test_a_failing_run_inside_a_batch_fails_alone_on_the_cluster(client, tmp_path):
+    """Runs go to the cluster in batches; a run that fails is its own row, its batch-mates are ok."""
+    from fmu_driver.sweep.engines import DaskCluster
+
+    speeds = [20.0 + 0.25 * i for i in range(40)]
+    bad = {6, 21}  # inside the first batches (the last ones are single runs)
+    values = ", ".join(f'"fast{i}"' if i in bad else repr(v) for i, v in enumerate(speeds))  # distinct runs
+    f = write(tmp_path, f'base = "lane_keeping_crosswind"\n[grid]\n"vehicle.start.U" = [{values}]\n'
+              '"run.duration" = [1.0]\n')
+    engine = DaskCluster(client, batch_seconds=60.0)
+    result = run_sweep(f, tmp_path / "out", scheduler=engine)
+    assert [r["status"] for r in result.rows] == ["failed" if i in bad else "ok" for i in range(40)]
+    assert all(f"'fast{i}'" in result.rows[i]["error"] for i in bad)
+    batches = engine.batches
+    assert sorted(i for b in batches for i in b) == sorted(r["id"] for r in result.rows)  # each run sent once
+    ids = [r["id"] for r in result.rows]
+    for i in bad:
+        batch = next(b for b in batches if ids[i] in b)
+        assert len(batch) > 1, batches
+        mates = [result.rows[ids.index(j)] for j in batch if j != ids[i]]
+        assert all(m["status"] == "ok" and m["rms_path_error"] > 0 for m in mates)
+
+
+def _sweep_state(dask_worker):
+    return (dask_worker.periodic_callbacks["profile"].is_running(), hasattr(dask_worker, "_fmu_driver_sweeps"))
+
+
+def test_the_sweep_pauses_the_workers_profiler_and_puts_it_back(client, tmp_path):
+    f = write(tmp_path, 'base = "lane_keeping_crosswind"\n[grid]\n"run.seed" = [1, 2, 3, 4]\n"run.duration" = [1.0]\n')
+    assert set(client.run(_sweep_state).values()) == {(True, False)}
+    during = []
+    run_sweep(f, tmp_path / "out", scheduler=client, on_row=lambda row: during.append(set(client.run(_sweep_state).values())))
+    assert during and all(d == {(False, True)} for d in during)
+    assert set(client.run(_sweep_state).values()) == {(True, False)}
 
 
 def test_a_run_that_kills_its_workers_is_recorded_as_failed(client, tmp_path, faulty):  # noqa: F811

@@ -11,24 +11,30 @@ worker function, :func:`fmu_driver.sweep.worker.run_task`:
   that were in flight are tried again alone (one process each), and a run whose process dies
   alone ``retries + 1`` times is recorded as failed.
 * :class:`DaskCluster`: a :class:`distributed.Client` on a scheduler address (or a given
-  client); the file bytes are scattered to the workers once (``broadcast=True``), each run is
-  one task. A worker that dies has its tasks rescheduled by the scheduler; a task whose workers
-  kept dying (``distributed.scheduler.allowed-failures``) comes back as ``KilledWorker``, is
-  submitted again ``retries`` times, and then recorded as failed.
+  client); the file bytes are scattered to the workers once (``broadcast=True``); the runs go
+  in batches of about half a second of work per Dask task (:func:`batch_size`), one row per
+  run; during the sweep the workers' statistical profiler is paused and their malloc keeps
+  freed memory (:mod:`.dask_plugin`). A worker that dies
+  has its tasks rescheduled by the scheduler; a task whose workers kept dying
+  (``distributed.scheduler.allowed-failures``) comes back as ``KilledWorker``: the runs of a
+  batch are tried again alone, and a run lost alone is submitted again ``retries`` times, then
+  recorded as failed.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import tempfile
 import uuid
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from collections import deque
 from typing import Any, Iterator
 
 from ..errors import FmuDriverError
-from .worker import WARM, run_task, set_blobs, warm_up
+from .worker import WARM, run_batch, run_task, set_blobs, warm_up
 
 
 def failed_row(task: dict[str, Any], error: str) -> dict[str, Any]:
@@ -103,19 +109,38 @@ def _context():
     return multiprocessing.get_context("spawn")
 
 
-class DaskCluster:
-    """The runs as tasks of a Dask distributed cluster: ``scheduler`` is an address or a :class:`distributed.Client`."""
+#: the work one Dask task aims at [s]: Dask's own cost per task (1.7-4.7 ms measured here,
+#: ``bench_sweep.py``) is then below 1 % of it, and the last batches still spread over the workers
+BATCH_SECONDS = 0.5
 
-    def __init__(self, scheduler: Any, retries: int = 1) -> None:
-        self.scheduler, self.retries = scheduler, retries
+
+class DaskCluster:
+    """The runs as tasks of a Dask distributed cluster: ``scheduler`` is an address or a :class:`distributed.Client`.
+
+    ``batch_seconds``: the work one Dask task aims at (:func:`batch_size`; 0: one run per task);
+    ``tune_workers``: pause the workers' statistical profiler and let their malloc keep freed
+    memory during the sweep (:class:`fmu_driver.sweep.dask_plugin.SweepPlugin`).
+    """
+
+    def __init__(self, scheduler: Any, retries: int = 1, batch_seconds: float = BATCH_SECONDS,
+                 tune_workers: bool = True) -> None:
+        self.scheduler, self.retries, self.batch_seconds = scheduler, retries, batch_seconds
+        self.tune_workers = tune_workers
+        self.batches: list[list[str]] = []  # the run ids of each Dask task sent by the last map, in order
         self.name = f"Dask cluster at {getattr(scheduler, 'scheduler', None) and scheduler.scheduler.address or scheduler}"
 
     def map(self, tasks: list[dict[str, Any]], blobs: dict[str, bytes]) -> Iterator[tuple[dict, dict]]:
-        """Run ``tasks`` on the cluster; yield ``(task, row)`` as each completes.
+        """Run ``tasks`` on the cluster; yield ``(task, row)`` as each batch completes, one per run.
 
-        A task the scheduler gives up on (``KilledWorker``: its workers died) is submitted again,
-        one such task at a time, ``retries`` times, before its run is recorded as failed: the
-        runs that merely shared a worker with a crashing one complete on their second try.
+        Runs go in batches (:func:`fmu_driver.sweep.worker.run_batch`, sized by
+        :func:`batch_size`), at most two batches per worker thread in flight, the next sent as
+        one comes back; the first batches are single runs, which time a run. A run that fails
+        is its own row, its batch-mates run on. A batch the scheduler gives up on
+        (``KilledWorker``: its workers died) has its runs tried again alone, one at a time, not
+        charged for it; a run lost alone is tried again ``retries`` times before it is
+        recorded as failed: the runs that merely shared a worker with a crashing one complete.
+        While the sweep runs, the workers' statistical profiler is paused and their malloc keeps
+        freed memory (:class:`fmu_driver.sweep.dask_plugin.SweepPlugin`; undone at the end).
         """
         distributed = require_distributed()
         own = not isinstance(self.scheduler, distributed.Client)
@@ -124,10 +149,18 @@ class DaskCluster:
         except OSError as err:
             raise FmuDriverError(f"--scheduler {self.scheduler}: cannot connect ({err}); expected the "
                                  "address of a running 'dask scheduler', e.g. tcp://host:8786") from None
-        futures: dict[Any, dict] = {}
+        futures: dict[Any, list[dict]] = {}
+        self.batches = []
+        tag, plugin = uuid.uuid4().hex[:8], ""
         try:
             client.run(warm_up)  # the package's imports, once per worker, outside the runs' wall time
-            tag, attempts, shared = uuid.uuid4().hex[:8], {}, [None]
+            if self.tune_workers:
+                plugin = _register_plugin(client, f"fmu-driver-sweep-{tag}")
+            queue, suspects = deque(tasks), deque()  # runs to send; runs lost, to try alone one at a time
+            tries, alone_losses, shared = {}, {}, [None]
+            times: list[float] = []  # wall times of the runs completed, for the batch size
+            alone = None  # the batch of one suspect in flight
+            done = distributed.as_completed()
 
             def files():
                 """The scattered file bytes; scattered again when the workers holding them died."""
@@ -135,38 +168,93 @@ class DaskCluster:
                     shared[0] = client.scatter([blobs], broadcast=True, hash=False)[0]
                 return shared[0] if blobs else {}
 
-            def submit(task, count=True):
-                n = attempts[task["id"]] = attempts.get(task["id"], -1) + count
-                f = client.submit(run_task, task, files(), key=f"fmu-driver-run-{task['id']}-{tag}-{uuid.uuid4().hex[:6]}",
-                                  pure=False)
-                futures[f] = task
+            def submit(batch):
+                f = client.submit(run_batch, batch, files(), pure=False,
+                                  key=f"fmu-driver-run-{batch[0]['id']}-{tag}-{uuid.uuid4().hex[:6]}")
+                futures[f] = batch
+                self.batches.append([t["id"] for t in batch])
+                done.add(f)
                 return f
 
-            queue = distributed.as_completed([submit(t) for t in tasks])
-            suspects, alone = [], None  # runs lost with a dead worker; the one retried alone
-            for f in queue:
-                task = futures.pop(f)
+            def fill():
+                slots = 2 * max(1, sum(client.nthreads().values()))
+                while queue and len(futures) < slots:
+                    mean = sum(times) / len(times) if times else None
+                    n = batch_size(len(queue), slots, mean, self.batch_seconds)
+                    submit([queue.popleft() for _ in range(n)])
+
+            fill()
+            for f in done:
+                batch = futures.pop(f)
                 alone = None if f is alone else alone
                 if f.status == "cancelled":  # lost its input: the file bytes died with their workers
-                    queue.add(submit(task, count=False))
+                    submit(batch)
                     continue
                 result = f.exception() if f.status == "error" else f.result()
                 if not isinstance(result, BaseException):
-                    yield task, result
-                elif type(result).__name__ == "KilledWorker" and attempts[task["id"]] < self.retries:
-                    suspects.append(task)
+                    for task, row in zip(batch, result):
+                        if math.isfinite(row["wall_time_s"]):
+                            times.append(row["wall_time_s"])
+                        yield task, row
                 else:
-                    text = str(result).strip().splitlines()[0] if str(result).strip() else ""
-                    yield task, failed_row(task, f"the cluster lost this run ({attempts[task['id']] + 1} "
-                                           f"tries): {type(result).__name__}: {text}")
+                    killed = type(result).__name__ == "KilledWorker"
+                    for task in batch:
+                        tries[task["id"]] = tries.get(task["id"], 0) + 1
+                    if len(batch) > 1 and killed:  # which run killed it is not known: each tried alone, uncharged
+                        suspects.extend(batch)
+                    elif len(batch) > 1:  # another error of the cluster: each run on its own, to tell whose
+                        for task in batch:
+                            submit([task])
+                    else:
+                        task = batch[0]
+                        n = alone_losses[task["id"]] = alone_losses.get(task["id"], 0) + 1
+                        if killed and n <= self.retries:
+                            suspects.append(task)
+                        else:
+                            text = str(result).strip().splitlines()[0] if str(result).strip() else ""
+                            k = tries[task["id"]]
+                            yield task, failed_row(task, f"the cluster lost this run ({k} tr{'ies' if k > 1 else 'y'}): "
+                                                   f"{type(result).__name__}: {text}")
                 if alone is None and suspects:  # one at a time: a crasher takes no other run with it
-                    alone = submit(suspects.pop(0))
-                    queue.add(alone)
+                    alone = submit([suspects.popleft()])
+                fill()
         finally:
             if futures:
                 client.cancel(list(futures))
+            if plugin:
+                try:
+                    client.unregister_worker_plugin(plugin)
+                except Exception:  # noqa: BLE001 - the cluster went away: nothing left to restore
+                    pass
             if own:
                 client.close()
+
+
+def batch_size(remaining: int, slots: int, mean_run: float | None, seconds: float = BATCH_SECONDS) -> int:
+    """Runs in the next Dask task: about ``seconds`` of work, and no more than ``remaining / (2 slots)``.
+
+    Guided self-scheduling (Polychronopoulos & Kuck 1987, "Guided self-scheduling: a practical
+    scheduling scheme for parallel supercomputers", IEEE Trans. Computers C-36(12)): a batch takes
+    a share of what is left, so batches shrink towards the end and the workers finish together;
+    capped by the time target, so a long sweep does not hand one worker minutes of runs at once.
+    ``mean_run`` ``None`` (no run timed yet): one run.
+    """
+    if mean_run is None or remaining <= 0:
+        return 1
+    by_time = int(seconds / max(mean_run, 1e-6))
+    by_share = math.ceil(remaining / (2 * max(slots, 1)))
+    return max(1, min(by_time, by_share, remaining))
+
+
+def _register_plugin(client, name: str) -> str:
+    """Register :class:`fmu_driver.sweep.dask_plugin.SweepPlugin` as ``name``; ``""`` if the cluster refused it."""
+    from .dask_plugin import SweepPlugin
+
+    try:
+        client.register_plugin(SweepPlugin(), name=name)
+    except Exception:  # noqa: BLE001 - untuned workers are slower, not wrong: the sweep goes on
+        return ""
+    return name
 
 
 def require_distributed():
@@ -186,5 +274,8 @@ def require_distributed():
 
 
 def engine_for(scheduler: Any = None, workers: int = 0, retries: int = 1):
-    """:class:`DaskCluster` when a scheduler (address or client) is given, else :class:`LocalPool`."""
+    """:class:`DaskCluster` when a scheduler (address or client) is given, else :class:`LocalPool`;
+    an engine given as ``scheduler`` is used as it is."""
+    if isinstance(scheduler, (DaskCluster, LocalPool)):
+        return scheduler
     return DaskCluster(scheduler, retries) if scheduler else LocalPool(workers, retries)

@@ -54,7 +54,8 @@ def run_sweep(sweep: SweepFile | str | Path, out_dir: str | Path | None = None, 
         Local worker processes (default ``[run] workers``; 0 = one per CPU).
     scheduler
         A Dask scheduler address or a :class:`distributed.Client` (default ``[run] scheduler``;
-        none: the local pool).
+        none: the local pool), or an engine (:class:`fmu_driver.sweep.engines.DaskCluster`,
+        :class:`~fmu_driver.sweep.engines.LocalPool`) used as it is.
     progress
         Show the progress line on stderr (``None``: when stderr is a terminal).
     retry_failed

@@ -1,4 +1,5 @@
 """One run of a sweep, on a worker: the task in, one summary row out (never an exception).
+:func:`run_batch` runs several tasks in a row (the Dask engine sends runs in batches).
 
 :func:`run_task` rebuilds the files of the task (:func:`fmu_driver.sweep.payload.materialize`),
 validates the document (:func:`fmu_driver.scenario.from_dict`) and runs it with
@@ -11,6 +12,7 @@ scratch folder of the worker, with no recording. The row carries the run id, sta
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -40,8 +42,71 @@ def warm_up() -> None:
         importlib.import_module(name)
 
 
+#: glibc's ``mallopt`` parameters (``<malloc.h>``) and what a sweep's worker sets them to: freed
+#: memory is kept for the next run (up to 64 MiB at the top of the heap), blocks below 32 MiB
+#: (glibc's own ceiling for its dynamic threshold, ``DEFAULT_MMAP_THRESHOLD_MAX``) come from the heap
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+TRIM_THRESHOLD, MMAP_THRESHOLD = 64 << 20, 32 << 20
+#: glibc's defaults (mallopt(3)), what :func:`restore_malloc` sets when no environment variable says otherwise
+DEFAULT_TRIM, DEFAULT_MMAP = 128 << 10, 128 << 10
+
+
+def _glibc():
+    """The C library through ctypes when it is glibc (it has ``mallopt``), else ``None``."""
+    import ctypes
+    import platform
+    import sys
+
+    if not sys.platform.startswith("linux") or platform.libc_ver()[0] != "glibc":
+        return None
+    try:
+        libc = ctypes.CDLL(None)
+        return libc if hasattr(libc, "mallopt") and hasattr(libc, "malloc_trim") else None
+    except OSError:
+        return None
+
+
+def keep_freed_memory() -> bool:
+    """Let glibc's malloc keep freed memory for the next run instead of handing it back at once.
+
+    A Dask nanny starts its workers with ``MALLOC_TRIM_THRESHOLD_=65536``
+    (``distributed.nanny.pre-spawn-environ``, to return memory to the OS early): glibc then trims
+    the heap whenever 64 KiB are free at its top, and, because a threshold was set, stops raising
+    its mmap threshold, so every block of 128 KiB or more is a fresh ``mmap`` and page faults
+    (mallopt(3): "setting any of M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD, or M_MMAP_MAX
+    disables the dynamic adjustment"). For a lane-keeping run that is 6800-7000 minor page
+    faults and 12-20 ms of system time a run, against 1300-2100 and 8-10 ms in a plain process
+    (``resource.getrusage`` around ``run_task``, measured here). With the thresholds of
+    :data:`TRIM_THRESHOLD` and :data:`MMAP_THRESHOLD` a run takes 15-70 page faults and 4 ms.
+    Returns whether it was set (``False`` off glibc).
+    """
+    libc = _glibc()
+    if libc is None:
+        return False
+    return bool(libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(libc.mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))
+
+
+def restore_malloc() -> None:
+    """Undo :func:`keep_freed_memory`: the thresholds of the environment (``MALLOC_TRIM_THRESHOLD_``,
+    ``MALLOC_MMAP_THRESHOLD_``) or glibc's defaults, and the free memory handed back (``malloc_trim``)."""
+    libc = _glibc()
+    if libc is None:
+        return
+
+    def given(name, default):
+        try:
+            return int(os.environ.get(name, default))
+        except ValueError:
+            return default
+
+    libc.mallopt(M_MMAP_THRESHOLD, given("MALLOC_MMAP_THRESHOLD_", DEFAULT_MMAP))
+    libc.mallopt(M_TRIM_THRESHOLD, given("MALLOC_TRIM_THRESHOLD_", DEFAULT_TRIM))
+    libc.malloc_trim(0)
+
+
 def set_blobs(blobs: dict[str, bytes], marks: str | None = None) -> None:
-    """Pool initializer: keep the sweep's files for every task of this worker process.
+    """Pool initializer: keep the sweep's files for every task of this worker process; one BLAS
+    thread, freed memory kept for the next run (:func:`keep_freed_memory`), the imports made.
 
     ``marks``: a folder where each run leaves an empty file named by its id when it starts (a
     crash-safe record of which runs a dead process had started, :class:`.engines.LocalPool`).
@@ -49,6 +114,7 @@ def set_blobs(blobs: dict[str, bytes], marks: str | None = None) -> None:
     from ..blas_threads import one_blas_thread
 
     one_blas_thread()
+    keep_freed_memory()
     _BLOBS.update(blobs)
     _MARKS[:] = [marks] if marks else []
     warm_up()
@@ -102,6 +168,15 @@ def run_task(task: dict[str, Any], blobs: dict[str, bytes] | None = None) -> dic
     row.update(metric_values(summary))
     row["wall_time_s"] = time.perf_counter() - t0
     return row
+
+
+def run_batch(tasks: list[dict[str, Any]], blobs: dict[str, bytes] | None = None) -> list[dict[str, Any]]:
+    """Run several tasks one after the other (one Dask task for several runs); one row each.
+
+    :func:`run_task` never raises, so a run that fails is its own row's error and its
+    batch-mates still run; the rows come back together, in the order of ``tasks``.
+    """
+    return [run_task(task, blobs) for task in tasks]
 
 
 def _one_line(text: str) -> str:
