@@ -284,14 +284,16 @@ class RecordLayout:
         return {s.path for _, views in self.tabs for v in views for s in v.series}
 
     def styles(self) -> dict[str, tuple[str, tuple[int, int, int] | None]]:
-        """Per drawn path the legend name and colour of its first line in the layout: recorded as
-        the entity's static ``SeriesLines`` (the blueprint overrides only a line named otherwise)."""
-        out: dict[str, tuple[str, tuple[int, int, int] | None]] = {}
+        """Per drawn path the legend name and colour most of its lines in the layout have (the
+        first of equals): recorded as the entity's static ``SeriesLines``, so the blueprint
+        overrides only the lines named otherwise (``e_0`` in *task*, ``e_0 (true)`` elsewhere)."""
+        counts: dict[str, dict[tuple[str, tuple[int, int, int] | None], int]] = {}
         for _, views in self.tabs:
             for v in views:
                 for s in v.series:
-                    out.setdefault(s.path, (s.name, s.color))
-        return out
+                    style = counts.setdefault(s.path, {})
+                    style[(s.name, s.color)] = style.get((s.name, s.color), 0) + 1
+        return {p: max(c, key=c.__getitem__) for p, c in counts.items()}
 
     def derived_signals(self) -> list[Signal]:
         """The derived series as :class:`Signal` s (group "derived")."""

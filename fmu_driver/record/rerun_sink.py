@@ -8,7 +8,9 @@ per entity, tagged as ``Scalars``): the same chunks ``send_columns`` makes, one 
 chunk instead of one per entity (measured about 2x less Python overhead with 40
 signals, see ``benchmarks/bench_rerun.py``); the top view's per-step car and path segment
 are columns of the same batch, and the signals' static names, units and descriptions one
-static batch at open. Every
+static batch at open. With a task layout, the signals none of its plots draws are the
+instances of one entity per parent path (:func:`fmu_driver.record.layout.entity_plan`):
+rerun's cost is mostly per entity and chunk. Every
 chunk is pushed on to the file as it is sent, so a run that dies leaves a readable
 recording of the chunks sent before. The entity layout is in ``docs/recording.md`` and
 :mod:`fmu_driver.record.layout`.
