@@ -112,3 +112,23 @@ def test_pose_not_recorded_means_no_top_view(tmp_path):
     meta = results_metadata(tmp_path / "results.parquet")
     assert meta["run"]["pose"] is None and meta["status"] == "ok"
     assert len(read_results(tmp_path / "results.parquet")["step"]) == res.rows > 0
+
+
+def test_entity_plan_bundles_undrawn_signals_by_parent_path():
+    from fmu_driver.record.layout import Entity, entity_plan
+
+    paths = ["/driver/percept/raw/e_0", "/driver/percept/raw/e_1", "/vehicle/y", "/driver/percept/raw/e_2",
+             "/driver/control", "/driver/control/command", "/driver/control/output", "/task/F_w", "/x"]
+    signals = [Signal(p) for p in paths]
+    assert entity_plan(signals, None) == [Entity(p, (i,)) for i, p in enumerate(paths)]
+    plan = entity_plan(signals, {"/driver/percept/raw/e_0", "/vehicle/y"})
+    assert plan == [
+        Entity("/driver/percept/raw/e_0", (0,)),
+        Entity("/driver/percept/raw", (1, 3), bundle=True),  # the undrawn taps, one entity
+        Entity("/vehicle/y", (2,)),
+        Entity("/driver/control", (4,)),  # a parent that is a signal itself: nothing bundled under it
+        Entity("/driver/control/command", (5,)),
+        Entity("/driver/control/output", (6,)),
+        Entity("/task/F_w", (7,)),  # alone under its parent
+        Entity("/x", (8,)),
+    ]
