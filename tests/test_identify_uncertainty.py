@@ -2,10 +2,13 @@
 
 import numpy as np
 import pytest
+from scipy.optimize import least_squares
 
-from fmu_driver.identify.uncertainty import covariance, intervals, jacobian, remnant_variance
+from fmu_driver.identify.uncertainty import (CHI2_95, Z95, covariance, intervals, jacobian, naive_inverse, profile_end,
+                                             remnant_variance)
 
 TRUE_SIX = ("q_delta", "W", "tau_vi", "tau_ve", "omega_nm", "zeta_nm")
+ALL_EIGHT = ("q_delta", "V_e", "V_omega", "W", "tau_vi", "tau_ve", "omega_nm", "zeta_nm")
 
 
 def test_covariance_of_a_linear_fit_is_the_textbook_one():
@@ -57,6 +60,72 @@ def test_jacobian_is_one_sided_at_a_bound():
     np.testing.assert_allclose(J, [[2.0, 0.0], [0.0, 3.0]], atol=1e-4)
 
 
+def _ends(resid, x, box, i, threshold):
+    J = jacobian(resid, x, box)
+    H = naive_inverse(J)
+    v = threshold / CHI2_95 * H[i, i]                      # the V_ii that makes c_i = threshold / chi2
+    return [profile_end(resid, x, box, i, side, threshold, H[:, i] / H[i, i], Z95 * np.sqrt(v)) for side in (-1, 1)]
+
+
+def test_profile_interval_of_a_linear_model_is_the_wald_interval():
+    """r = y - A x: the profile is (theta - x_i)^2 / [(A'A)^-1]_ii, its ends x_i +- sqrt(T [(A'A)^-1]_ii)."""
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((60, 3))
+    y = A @ np.array([0.5, -1.0, 2.0]) + 0.1 * rng.standard_normal(60)
+    x = np.linalg.lstsq(A, y, rcond=None)[0]
+    box = [(-10.0, 10.0)] * 3
+    T = 0.02
+    for i in range(3):
+        lo, hi = _ends(lambda v: y - A @ v, x, box, i, T)
+        half = np.sqrt(T * np.linalg.inv(A.T @ A)[i, i])
+        assert lo.status == hi.status == "ok"
+        assert lo.x == pytest.approx(x[i] - half, rel=0, abs=0.04 * half)
+        assert hi.x == pytest.approx(x[i] + half, rel=0, abs=0.04 * half)
+
+
+def test_profile_interval_of_a_nonlinear_model_matches_the_closed_form():
+    """r = y - exp(a) u - b v: for fixed a the best b is linear least squares, so the profile is
+    P(a) = |(I - P_v) u|^2 (exp(a) - exp(a_hat))^2 and the ends are log(exp(a_hat) +- sqrt(T / |(I - P_v) u|^2)):
+    asymmetric in a, which the linearised interval is not."""
+    rng = np.random.default_rng(4)
+    u, v = rng.uniform(0.5, 1.5, 80), rng.standard_normal(80)
+    y = np.exp(0.2) * u + 0.7 * v + 0.3 * rng.standard_normal(80)
+    A = np.column_stack([u, v])
+    eta, b = np.linalg.lstsq(A, y, rcond=None)[0]            # eta = exp(a_hat)
+    x = np.array([np.log(eta), b])
+    box = [(-5.0, 5.0), (-5.0, 5.0)]
+    resid = lambda z: y - np.exp(z[0]) * u - z[1] * v  # noqa: E731
+    k = float(np.sum((u - v * (u @ v) / (v @ v)) ** 2))
+    T = 0.25 * k * eta ** 2                                    # a wide interval: ends at exp(a) = eta (1 -+ 0.5)
+    lo, hi = _ends(resid, x, box, 0, T)
+    assert lo.status == hi.status == "ok"
+    assert np.exp(lo.x) == pytest.approx(eta - np.sqrt(T / k), rel=0.03)
+    assert np.exp(hi.x) == pytest.approx(eta + np.sqrt(T / k), rel=0.03)
+    assert (x[0] - lo.x) > 1.5 * (hi.x - x[0])                # log(0.5) vs log(1.5): not symmetric
+
+
+def test_a_profile_that_stays_flat_to_a_bound_is_not_identified():
+    """r = y - (a + exp(c)): below c ~ -3 the data cannot tell c from -infinity; the lower end is the bound."""
+    y = np.array([1.0, 1.2, 0.8, 1.1, 0.9])
+    resid = lambda z: np.r_[y - (z[0] + np.exp(z[1])), 0.5 * (z[0] - 0.95)]  # noqa: E731
+    box = [(-5.0, 5.0), (-8.0, 1.0)]
+    x = least_squares(resid, [0.9, -2.0], bounds=np.array(box).T).x
+    assert -8.0 < x[1] < 1.0
+    r = resid(x)
+    J = jacobian(resid, x, box)
+    T = 0.05
+    lo, hi = _ends(resid, x, box, 1, T)
+    assert lo.status == "bound" and lo.x == -8.0 and hi.status == "ok"
+    # the closed form of the upper end: P(c) = |r|^2 at a = argmin - |r(x)|^2 = T, solved on a fine grid
+    grid = np.linspace(x[1], 1.0, 20001)
+    prof = [float(np.sum(resid([least_squares(lambda a: resid([a[0], c]), [x[0]]).x[0], c]) ** 2)) for c in grid[::200]]
+    c_end = np.interp(float(r @ r) + T, prof, grid[::200])
+    assert hi.x == pytest.approx(c_end, abs=0.05)
+    cov = np.diag(naive_inverse(J).diagonal() * T / CHI2_95)
+    out = intervals(["a", "c"], x, cov, box, lambda n, z: z, [False, False], [None, (lo, hi)])
+    assert not out["c"].identified and out["c"].ci95[0] == -8.0 and out["a"].identified
+
+
 def test_fit_reports_standard_errors_and_intervals_in_its_json():
     from fmu_driver.identify.fit import ParamSpace, fit
     from fmu_driver.identify.recovery import model_case
@@ -76,23 +145,50 @@ def test_fit_reports_standard_errors_and_intervals_in_its_json():
     assert d["scales"]["W"] > 0
 
 
-@pytest.mark.slow
-def test_true_values_inside_the_95_percent_intervals():
-    """20 simulated data sets with remnant (x 0.1 of the model's own, true-model VAF ~95 %), six free
-    parameters (the noise intensities V_e, V_omega fixed): the true value lies inside the 95 %
-    interval in at least 17 of 20 fits for every parameter. (Polished from the true values: this
-    tests the intervals, not the global search.)"""
+def _coverage(free):
+    """Fits of ``free`` on 20 simulated data sets with remnant (x 0.1 of the model's own; true-model
+    VAF ~95 %), polished from the true values (this tests the intervals, not the global search):
+    per parameter, in how many the 95 % interval holds the true value, and how many were flagged."""
     from fmu_driver.identify.fit import ParamSpace, fit
     from fmu_driver.identify.recovery import model_case
     from fmu_driver.model import DriverParams
 
     true = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
-    space = ParamSpace(TRUE_SIX, fixed={k: v for k, v in true.as_dict().items() if k not in TRUE_SIX})
-    inside = dict.fromkeys(TRUE_SIX, 0)
+    space = ParamSpace(free, fixed={k: v for k, v in true.as_dict().items() if k not in free})
+    inside, flagged, width = dict.fromkeys(free, 0), dict.fromkeys(free, 0), {n: [] for n in free}
     for seed in range(20):
         case = model_case(true, noise_seed=100 + seed, noise_scale=0.1)
         res = fit([case], space, 0.01, maxiter=1, popsize=2, n_polish=1, x0=true, seed=seed, progress=None, polish_maxiter=60)
-        for name in TRUE_SIX:
+        for name in free:
             lo, hi = res.uncertainty[name].ci95
             inside[name] += lo <= getattr(true, name) <= hi
-    assert all(v >= 17 for v in inside.values()), inside
+            flagged[name] += not res.uncertainty[name].identified
+            width[name].append(hi / lo if name in ("q_delta", "V_e", "V_omega", "W") else hi - lo)
+    width = {n: round(float(np.median(w)), 4) for n, w in width.items()}
+    print(f"coverage of {len(free)} free: inside {inside}, not identified {flagged}, median width {width}")
+    return inside, flagged, width
+
+
+@pytest.mark.slow
+def test_true_values_inside_the_95_percent_intervals():
+    """Six free parameters (the noise intensities V_e, V_omega fixed): the true value lies inside the
+    profile-likelihood 95 % interval in at least 17 of 20 fits for every parameter, and the intervals
+    are informative (never the search bounds: every parameter identified in at least 19 of 20)."""
+    inside, flagged, width = _coverage(TRUE_SIX)
+    assert all(v >= 17 for v in inside.values()), (inside, flagged, width)
+    assert all(v <= 1 for v in flagged.values()), (inside, flagged, width)
+    # informative: median widths (ratio hi/lo for the noise, q_delta; span otherwise) far inside the bounds
+    assert width["q_delta"] < 10 and width["W"] < 2 and width["tau_vi"] < 0.1 and width["omega_nm"] < 5, width
+
+
+@pytest.mark.slow
+def test_true_values_inside_the_95_percent_intervals_all_eight_free():
+    """All eight parameters of the paper free (issue 16, part 5: "every parameter"): at least 17 of
+    20 for every parameter.  The linearised intervals fail here (16 of 20 for q_delta and V_omega:
+    the Jacobian changes along the sloppy q_delta / V_e / V_omega / omega_nm valley); the profile
+    likelihood follows the valley.  Where V_e's profile stays below the threshold down to its bound
+    (the data cannot exclude a negligible visual noise) the interval reaches the bound and V_e is
+    flagged not identified, honestly: it must stay informative for the other seven."""
+    inside, flagged, width = _coverage(ALL_EIGHT)
+    assert all(v >= 17 for v in inside.values()), (inside, flagged, width)
+    assert all(flagged[n] <= 1 for n in ALL_EIGHT if n != "V_e"), (inside, flagged, width)

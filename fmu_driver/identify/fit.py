@@ -53,7 +53,7 @@ from ..errors import DataError, ModelError
 from ..model import DriverParams, design, simulate_closed_loop
 from ..model.frf import forcing_response
 from .data import TrackingData
-from .uncertainty import ParamUncertainty, covariance, intervals, jacobian, remnant_variance
+from .uncertainty import CHI2_95, Z95, ParamUncertainty, covariance, intervals, jacobian, naive_inverse, profile_end, remnant_variance
 from .vaf import excited_bins, vaf, vaf_excited
 
 #: search bounds in units normalised by the data: name -> (low, high, log-scaled?).  A parameter's
@@ -348,12 +348,19 @@ class FitResult:
                 "scales": self.scales}
 
 
+#: how :func:`fit` computes the 95 % intervals (:mod:`.uncertainty`)
+INTERVALS = ("profile", "linear")
+
+
 def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.ndarray, dt: float,
-                          method: str = "periodic") -> dict[str, ParamUncertainty]:
+                          method: str = "periodic", interval: str = "profile") -> dict[str, ParamUncertainty]:
     """Standard errors and 95 % intervals of the estimate ``x`` (search space) of ``space.free``.
 
     The Jacobian of the stacked residuals at ``x`` and, for the periodic cost, each case's
-    remnant at the excited bins (``FitCase.residual_noise``), in :func:`.uncertainty.covariance`.
+    remnant at the excited bins (``FitCase.residual_noise``), in :func:`.uncertainty.covariance`
+    (the standard errors); the intervals are profile-likelihood intervals of the fit's own cost
+    (:func:`.uncertainty.profile_end`, calibrated by ``c_i = V_ii / [(J'J)^-1]_ii``), or with
+    ``interval="linear"`` the linearised ``x +- 1.96 se``.
 
     Parameters
     ----------
@@ -361,16 +368,25 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     space : ParamSpace
         With its data scales (:meth:`ParamSpace.for_cases`).
     x : numpy.ndarray
-        The estimate in the search space.
+        The estimate in the search space (a minimum of the cost: the profile is measured from it).
     dt : float
         Model step [s].
     method : str
         ``"periodic"``, ``"weighted"`` or ``"time"`` (the time cost uses the residual variance only).
+    interval : str
+        ``"profile"`` (default) or ``"linear"``.
 
     Returns
     -------
     dict of str to ParamUncertainty
+
+    Raises
+    ------
+    ModelError
+        For an unknown ``interval``.
     """
+    if interval not in INTERVALS:
+        raise ModelError(f"interval must be one of {list(INTERVALS)}, got {interval!r}")
     obj = Objective(cases, space, dt, method)
     box = space.box()
     x = np.asarray(x, float)
@@ -380,10 +396,21 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
              if method in PERIODIC else None)
     cov = covariance(J, r, noise)
     log = [space.bounds[n][2] for n in space.free]
+    ends = None
+    if interval == "profile":
+        H = naive_inverse(J)
+        ends = []
+        for i in range(x.size):
+            v, h = cov[i, i], H[i, i]
+            if not (np.isfinite(v) and v > 0 and h > 0):
+                ends.append(None)           # undetermined direction: the bounds (intervals())
+                continue
+            ends.append(tuple(profile_end(obj.residuals, x, box, i, side, v / h * CHI2_95, H[:, i] / h, Z95 * math.sqrt(v))
+                              for side in (-1, 1)))
 
     def to_value(name, xi):
         return space.scale(name) * (10.0 ** xi if space.bounds[name][2] else float(xi))
-    return intervals(space.free, x, cov, box, to_value, log)
+    return intervals(space.free, x, cov, box, to_value, log, ends)
 
 
 def evaluate(cases: Sequence[FitCase], p: DriverParams, dt: float, method: str = "periodic") -> tuple[list[float], list[float], list[np.ndarray]]:
@@ -430,6 +457,7 @@ def fit(
     polish_maxiter: int = 60,
     x0: DriverParams | Sequence[DriverParams] | None = None,
     progress: Callable[[str], None] | None = print,
+    interval: str = "profile",
 ) -> FitResult:
     """Identify ``space.free`` on ``cases`` (one case: per-trial fit; several: a fixed set).
 
@@ -445,10 +473,14 @@ def fit(
     x0 : optional known-good start(s), put into the initial population (e.g. the per-trial
         optima as starts of a fixed-set fit).
     progress : called with one line per generation (generation, best mean VAF); None: silent.
+    interval : ``"profile"`` (profile-likelihood 95 % intervals, the default) or ``"linear"``
+        (linearised, cheaper); :func:`parameter_uncertainty`.
 
     A fit that cannot converge is reported (``converged=False`` and the message), not raised.
     """
     t0 = time.perf_counter()
+    if interval not in INTERVALS:
+        raise ModelError(f"interval must be one of {list(INTERVALS)}, got {interval!r}")
     if space.scales is None:
         space = space.for_cases(cases)
     obj = Objective(cases, space, dt, method)
@@ -505,7 +537,7 @@ def fit(
                          "no stable parameter set found in the bounds")
     p = space.to_params(best_x)
     v, ve, _ = evaluate(cases, p, dt, method)
-    unc = parameter_uncertainty(cases, space, best_x, dt, method)
+    unc = parameter_uncertainty(cases, space, best_x, dt, method, interval)
     return FitResult(p, best_f, v, ve, space.on_bound(best_x), nfev, time.perf_counter() - t0, ok, msg, history,
                      unc, dict(space.scales or {}))
 
