@@ -132,3 +132,21 @@ def test_entity_plan_bundles_undrawn_signals_by_parent_path():
         Entity("/task/F_w", (7,)),  # alone under its parent
         Entity("/x", (8,)),
     ]
+
+
+@pytest.mark.parametrize("noise", [True, False])
+def test_percept_stages_have_their_own_colours(noise):
+    """With noise on a percept plot shows the noisy stage (grey, drawn first) and the delayed one in the
+    line's colour; with noise off only the delayed stage (the two are equal)."""
+    from fmu_driver.record.layout import resolve_layout
+    from fmu_driver.tasks.panels import BLUE, GREY, RED, Line, Plot, Tab, TaskLayout
+
+    lay = TaskLayout((Tab("percepts", (Plot("visual", "m", (Line("driver.raw/e_0", "e_0 (true)", RED),
+                                                         Line("driver.percept/{stage}/e_0", "e_0 {stage}", BLUE))),)),))
+    recorded = {"driver.raw/e_0": Signal("/driver/percept/raw/e_0"),
+                **{f"driver.percept/{n}": Signal(f"/driver/percept/{n}") for n in ("delayed/e_0", "noisy/e_0")}}
+    (title, (view,)), = resolve_layout(lay, {}, recorded, noise).tabs
+    got = [(s.path, s.name, s.color) for s in view.series]
+    stages = [("/driver/percept/noisy/e_0", "e_0 noisy", GREY)] if noise else []
+    assert got == [("/driver/percept/raw/e_0", "e_0 (true)", RED), *stages,
+                   ("/driver/percept/delayed/e_0", "e_0 delayed", BLUE)]

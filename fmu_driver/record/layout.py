@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 from .sink import Signal
+from ..tasks.panels import GREY
 
 #: Panel groups, in blueprint order.
 GROUPS = ("forcing", "response", "percept", "estimate", "control", "cost")
@@ -323,7 +324,8 @@ def resolve_layout(layout: Any, sources: Mapping[str, str], recorded: Mapping[st
     """
     if layout is None:
         return None
-    stages = ("delayed", "noisy") if noise else ("delayed",)
+    # noisy first (drawn below), in grey: the delayed percept it scatters around stays in the line's colour
+    stages = ("noisy", "delayed") if noise else ("delayed",)
 
     def path(name: str) -> str | None:
         signal = recorded.get(resolve(name, sources))
@@ -351,7 +353,7 @@ def resolve_layout(layout: Any, sources: Mapping[str, str], recorded: Mapping[st
                                              f"{label} (display only: {' - '.join(paths)})")
                         series.append(Series(p, label, line.color))
                     else:
-                        series.append(Series(paths[0], label, line.color))
+                        series.append(Series(paths[0], label, GREY if stage == "noisy" else line.color))
             if series:
                 title = f"{plot.title} [{plot.unit}]" + (f" -- {plot.note}" if plot.note else "")
                 views.append(View(title, plot.unit, tuple(series), plot.y_range))
