@@ -78,6 +78,7 @@ def test_state_leaving_the_finite_range(built_fmus, version):
             s.step(0.01)
         msgs = errors(s.messages)
         assert len(msgs) == 1 and "left the finite range" in msgs[0] and "state '" in msgs[0], msgs
+        assert "at t = 0.01 s:" in msgs[0], msgs  # the step's end time, formatted on failure only
     assert_fresh_instance_works(path, "u", "theta")
 
 

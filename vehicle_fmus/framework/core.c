@@ -182,12 +182,18 @@ VfStatus vf_enter_init(VfInstance *c, double t0)
     return VF_OK;
 }
 
-static VfStatus check_finite(VfInstance *c, const double *x, const char *when)
+/* States finite and within VF_STATE_LIMIT; ``t`` is the step's end time, NAN for states set by a
+   solver.  The message is formatted only on failure (a snprintf per step cost a fifth of a step). */
+static VfStatus check_finite(VfInstance *c, const double *x, double t)
 {
     for (int i = 0; i < NX; i++)
-        if (!isfinite(x[i]) || fabs(x[i]) > VF_STATE_LIMIT)
+        if (!isfinite(x[i]) || fabs(x[i]) > VF_STATE_LIMIT) {
+            char when[64];
+            if (isnan(t)) snprintf(when, sizeof when, "set by the solver");
+            else snprintf(when, sizeof when, "at t = %g s", t);
             return vf_fail(c, "state '%s' = %g %s: the integration left the finite range (|x| <= %g)",
                            MODEL_NAMES[MODEL_STATE_VR[i]], x[i], when, VF_STATE_LIMIT);
+        }
     return VF_OK;
 }
 
@@ -265,7 +271,6 @@ static void integrate(VfInstance *c, double *x, double h)
 VfStatus vf_do_step(VfInstance *c, double t, double h)
 {
     double x[NX > 0 ? NX : 1];
-    char when[64];
     if (vf_check_mode(c, "doStep") != VF_OK) return VF_ERROR;
     if (c->s.mode != VF_STEP) return vf_fail(c, "doStep called in %s mode", vf_mode_names[c->s.mode]);
     if (!(h > 0.0) || !isfinite(h) || !isfinite(t))
@@ -278,8 +283,7 @@ VfStatus vf_do_step(VfInstance *c, double t, double h)
     for (int i = 0; i < NX; i++) x[i] = c->s.v[MODEL_STATE_VR[i]];
     if (NX > 0) {
         integrate(c, x, h);
-        snprintf(when, sizeof when, "at t = %g s", t + h);
-        if (check_finite(c, x, when) != VF_OK) return VF_ERROR;
+        if (check_finite(c, x, t + h) != VF_OK) return VF_ERROR;
     }
     for (int i = 0; i < NX; i++) c->s.v[MODEL_STATE_VR[i]] = x[i];
     V(c, time) = t + h;
@@ -300,7 +304,7 @@ VfStatus vf_set_states(VfInstance *c, const double x[], size_t nx)
 {
     if (vf_check_mode(c, "setContinuousStates") != VF_OK) return VF_ERROR;
     if (nx != NX) return vf_fail(c, "setContinuousStates: got %u states, the model has %d", (unsigned)nx, NX);
-    if (check_finite(c, x, "set by the solver") != VF_OK) return VF_ERROR;
+    if (check_finite(c, x, NAN) != VF_OK) return VF_ERROR;
     for (int i = 0; i < NX; i++) c->s.v[MODEL_STATE_VR[i]] = x[i];
     c->outputs_stale = 1;
     return VF_OK;
