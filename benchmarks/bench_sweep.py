@@ -115,8 +115,8 @@ def timed_task(task: dict, thread: bool = False) -> tuple[str, float, float, int
 def worker_overhead(client, sweep_path: Path, n: int) -> dict[str, tuple[float, ...]]:
     """Medians of one run here, on a worker set up as the sweep sets it up, on one as Dask leaves it.
 
-    The rounds alternate the three, one run at a time, each round on its own scenario of the
-    sweep: wall, CPU, page faults, system time.
+    The rounds alternate the three, one run at a time (each in turn first, second and third),
+    each round on its own scenario of the sweep: wall, CPU, page faults, system time.
     """
     import statistics
 
@@ -143,14 +143,32 @@ def worker_overhead(client, sweep_path: Path, n: int) -> dict[str, tuple[float, 
             client.submit(timed_task, tasks[0], workers=[w], pure=False).result()
         timed_task(tasks[0], True)
         times: dict[str, list] = {"here": [], "tuned": [], "plain": []}
-        for t in tasks[1:]:
-            times["here"].append(timed_task(t, True))
-            for name, w in (("tuned", tuned), ("plain", plain)):
-                times[name].append(client.submit(timed_task, t, workers=[w], pure=False).result())
+        for k, t in enumerate(tasks[1:]):
+            order = ["here", "tuned", "plain"]
+            for name in order[k % 3:] + order[:k % 3]:  # each first, second and third in turn
+                w = {"tuned": tuned, "plain": plain}.get(name)
+                times[name].append(timed_task(t, True) if w is None else
+                                   client.submit(timed_task, t, workers=[w], pure=False).result())
     finally:
         client.run(teardown, workers=[tuned])
     assert all(r[0] == "ok" for v in times.values() for r in v)
     return {k: tuple(statistics.median(r[i] for r in v) for i in range(1, 5)) for k, v in times.items()}
+
+
+def print_overhead(over: dict, n: int) -> None:
+    """The table of :func:`worker_overhead`."""
+    here = over["here"]
+    print(f"a run on a worker vs in the plain process (median of {n}, one run at a time, alternated; "
+          "CPU: this thread here, the whole worker process there):")
+    print("| where | wall [ms] | CPU [ms] | wall / plain process | CPU / plain process | minor page faults | "
+          "system time [ms] |")
+    print("|---|---|---|---|---|---|---|")
+    for name, label in (("here", "plain process"), ("tuned", "cluster worker as the sweep sets it up (profiler "
+                        "paused, malloc keeps freed memory)"), ("plain", "cluster worker as Dask leaves it")):
+        wall, cpu, faults, system = over[name]
+        print(f"| {label} | {wall * 1e3:.1f} | {cpu * 1e3:.1f} | {wall / here[0]:.3f} | {cpu / here[1]:.3f} | "
+              f"{faults:.0f} | {system * 1e3:.1f} |")
+    print()
 
 
 def dask_per_task(client, n: int) -> float:
@@ -171,7 +189,8 @@ def main() -> None:
     ap.add_argument("--tasks", type=int, default=5000, help="no-op Dask tasks for the per-task overhead")
     ap.add_argument("--overhead", type=int, default=20, help="rounds of the run-on-a-worker vs plain-process timing")
     ap.add_argument("--repeat", type=int, default=1, help="rounds of the four sweeps, alternated; each "
-                    "engine's best round is shown (a loaded machine: take 3)")
+                    "engine's best round is shown (a loaded machine: take 3); 0: only the run on a worker vs "
+                    "the plain process")
     ap.add_argument("--no-baseline", action="store_true", help="leave out the cluster sweep as before "
                     "(one run per task, workers as Dask leaves them)")
     args = ap.parse_args()
@@ -187,6 +206,15 @@ def main() -> None:
     t_expand = time.perf_counter() - t0
     import distributed
 
+    if args.repeat == 0:  # the run on a worker vs the plain process only
+        with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None,
+                                      silence_logs=40) as cluster, distributed.Client(cluster) as client:
+            over = worker_overhead(client, f, args.overhead)
+        print(f"load average (1 / 5 min) before {load0[0]:.1f} / {load0[1]:.1f}, after "
+              f"{os.getloadavg()[0]:.1f} / {os.getloadavg()[1]:.1f}")
+        print_overhead(over, args.overhead)
+        shutil.rmtree(folder, ignore_errors=True)
+        return
     rounds: list[dict] = []
     sizes: list[int] = []
     for k in range(args.repeat):
@@ -240,18 +268,7 @@ def main() -> None:
               f"{base['steady'] / r['steady']:.2f}x ({base['total'] / r['total']:.2f}x) | {r['task'] * 1e3:.0f} | "
               f"{gap * 1e3:.1f} | {o * 1e3:.1f} ms = {o / t_run:.1%} of the run |")
     print()
-    here = over["here"]
-    print(f"a run on a worker vs in the plain process (median of {args.overhead}, one run at a time, alternated; "
-          "CPU: this thread here, the whole worker process there):")
-    print("| where | wall [ms] | CPU [ms] | wall / plain process | CPU / plain process | minor page faults | "
-          "system time [ms] |")
-    print("|---|---|---|---|---|---|---|")
-    for name, label in (("here", "plain process"), ("tuned", "cluster worker as the sweep sets it up (profiler "
-                        "paused, malloc keeps freed memory)"), ("plain", "cluster worker as Dask leaves it")):
-        wall, cpu, faults, system = over[name]
-        print(f"| {label} | {wall * 1e3:.1f} | {cpu * 1e3:.1f} | {wall / here[0]:.3f} | {cpu / here[1]:.3f} | "
-              f"{faults:.0f} | {system * 1e3:.1f} |")
-    print()
+    print_overhead(over, args.overhead)
     rate = 1.0 / per_task
     print(f"Dask per-task overhead (LocalCluster, 2 workers, {args.tasks} no-op tasks, client.map + gather): "
           f"{per_task * 1e6:.0f} us -> {rate:.0f} tasks/s")

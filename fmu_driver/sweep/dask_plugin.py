@@ -1,15 +1,16 @@
 """The Dask worker plugin of a sweep: what makes a run on a Dask worker cost what it costs elsewhere.
 
 Measured with ``benchmarks/bench_sweep.py`` (a run on a worker against the plain process, one
-run at a time) and ``resource.getrusage``, two settings of a Dask worker made a lane-keeping run
-cost 30-50 % more CPU than in a plain process; :class:`SweepPlugin` changes both on every worker
-for the sweep's duration and puts them back at its end:
+run at a time) and ``resource.getrusage``, two settings of a Dask worker make a lane-keeping
+run cost more CPU there than in a plain process; :class:`SweepPlugin` changes both on every
+worker for the sweep's duration and puts them back at its end:
 
 * **the statistical profiler**: every ``distributed.worker.profile.interval`` (10 ms) the
   worker samples the stack of each thread running a task (``Worker.trigger_profile``, a periodic
   callback on its event loop, taking the GIL from the run each time) for the dashboard's
-  profile page: 14-48 % more CPU per run in the worker process. The plugin stops the two
-  periodic callbacks (``profile``, ``profile-cycle``) and starts them again at the end;
+  profile page: 14-48 % more CPU per run in the worker process (measured here under load, one
+  run at a time). The plugin stops the two periodic callbacks (``profile``, ``profile-cycle``)
+  and starts them again at the end;
 * **the nanny's malloc setting** (``MALLOC_TRIM_THRESHOLD_=65536``): a page fault storm in every
   run; the plugin sets glibc's thresholds as :func:`fmu_driver.sweep.worker.keep_freed_memory`
   says (the local pool's workers get the same), and at the end sets them back and hands the free

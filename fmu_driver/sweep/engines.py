@@ -177,7 +177,9 @@ class DaskCluster:
                 return f
 
             def fill():
-                slots = 2 * max(1, sum(client.nthreads().values()))
+                if not queue:
+                    return
+                slots = 2 * max(1, sum(client.nthreads().values()))  # workers may come and go
                 while queue and len(futures) < slots:
                     mean = sum(times) / len(times) if times else None
                     n = batch_size(len(queue), slots, mean, self.batch_seconds)

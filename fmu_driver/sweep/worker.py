@@ -75,9 +75,9 @@ def keep_freed_memory() -> bool:
     its mmap threshold, so every block of 128 KiB or more is a fresh ``mmap`` and page faults
     (mallopt(3): "setting any of M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD, or M_MMAP_MAX
     disables the dynamic adjustment"). For a lane-keeping run that is 6800-7000 minor page
-    faults and 12-20 ms of system time a run, against 1300-2100 and 8-10 ms in a plain process
-    (``resource.getrusage`` around ``run_task``, measured here). With the thresholds of
-    :data:`TRIM_THRESHOLD` and :data:`MMAP_THRESHOLD` a run takes 15-70 page faults and 4 ms.
+    faults and 22-33 ms of system time a run, against 1300-2200 and 8-15 ms in a plain process
+    (``resource.getrusage`` around ``run_task``, measured here under load). With the thresholds
+    of :data:`TRIM_THRESHOLD` and :data:`MMAP_THRESHOLD` a run takes 15-70 page faults and 4-5 ms.
     Returns whether it was set (``False`` off glibc).
     """
     libc = _glibc()
