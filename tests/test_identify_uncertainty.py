@@ -126,6 +126,27 @@ def test_a_profile_that_stays_flat_to_a_bound_is_not_identified():
     assert not out["c"].identified and out["c"].ci95[0] == -8.0 and out["a"].identified
 
 
+def test_profile_only_from_a_minimum():
+    """A point the Gauss-Newton step would still improve by more than a tenth of the smallest
+    threshold is no minimum (a polish stopped early): fit falls back to the linearised intervals;
+    a point on a bound with the step pointing out of the box is a (constrained) minimum."""
+    from fmu_driver.identify.fit import _at_minimum
+
+    rng = np.random.default_rng(5)
+    A = rng.standard_normal((50, 2))
+    y = A @ np.array([1.0, -1.0]) + 0.1 * rng.standard_normal(50)
+    x = np.linalg.lstsq(A, y, rcond=None)[0]
+    box = [(-5.0, 5.0), (-5.0, 5.0)]
+    cov = 0.01 * np.linalg.inv(A.T @ A)
+    assert _at_minimum(-A, y - A @ x, cov, box, x)
+    off = x + np.sqrt(np.diag(cov))                      # one standard error away: clearly not the minimum
+    assert not _at_minimum(-A, y - A @ off, cov, box, off)
+    edge = np.array([x[0], 5.0])                         # x[1] held at its upper bound, x[0] re-fitted
+    x0 = np.linalg.lstsq(A[:, :1], y - A[:, 1] * 5.0, rcond=None)[0][0]
+    edge[0] = x0
+    assert _at_minimum(-A, y - A @ edge, cov, box, edge)
+
+
 def test_fit_reports_standard_errors_and_intervals_in_its_json():
     from fmu_driver.identify.fit import ParamSpace, fit
     from fmu_driver.identify.recovery import model_case

@@ -360,7 +360,8 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     remnant at the excited bins (``FitCase.residual_noise``), in :func:`.uncertainty.covariance`
     (the standard errors); the intervals are profile-likelihood intervals of the fit's own cost
     (:func:`.uncertainty.profile_end`, calibrated by ``c_i = V_ii / [(J'J)^-1]_ii``), or with
-    ``interval="linear"`` the linearised ``x +- 1.96 se``.
+    ``interval="linear"`` the linearised ``x +- 1.96 se`` (also when ``x`` is not a minimum, e.g.
+    after a polish stopped early: a profile is measured from the minimum).
 
     Parameters
     ----------
@@ -397,7 +398,7 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     cov = covariance(J, r, noise)
     log = [space.bounds[n][2] for n in space.free]
     ends = None
-    if interval == "profile":
+    if interval == "profile" and _at_minimum(J, r, cov, box, x):
         H = naive_inverse(J)
         ends = []
         for i in range(x.size):
@@ -411,6 +412,22 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     def to_value(name, xi):
         return space.scale(name) * (10.0 ** xi if space.bounds[name][2] else float(xi))
     return intervals(space.free, x, cov, box, to_value, log, ends)
+
+
+def _at_minimum(J: np.ndarray, r: np.ndarray, cov: np.ndarray, box: Sequence[tuple[float, float]], x: np.ndarray) -> bool:
+    """Whether ``x`` is a (bound-constrained) minimum, as the profile needs: the Gauss-Newton step
+    in the coordinates off their bounds would lower ``|r|^2`` by less than a tenth of the smallest
+    standard error's worth (``0.1 min_i V_ii / [(J'J)^-1]_ii``).  A fit stopped early (a short
+    polish) is not one; its intervals are then the linearised ones."""
+    lo, hi = np.array(box, float).T
+    off = np.minimum(x - lo, hi - x) > 1e-6 * (hi - lo)
+    if not np.any(off):
+        return True
+    step = np.linalg.lstsq(J[:, off], -r, rcond=None)[0]
+    gain = float(np.sum((J[:, off] @ step) ** 2))
+    H = np.diag(naive_inverse(J))
+    scale = np.where((H > 0) & np.isfinite(np.diag(cov)), np.diag(cov) / np.where(H > 0, H, 1.0), np.inf)
+    return gain <= 0.1 * float(np.min(scale))
 
 
 def evaluate(cases: Sequence[FitCase], p: DriverParams, dt: float, method: str = "periodic") -> tuple[list[float], list[float], list[np.ndarray]]:

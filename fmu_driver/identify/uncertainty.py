@@ -38,7 +38,8 @@ Not identified.  A parameter is *not identified* by the data when its profile st
 threshold up to a search bound (the interval reaches the bound: practical non-identifiability,
 Raue et al. 2009), when its Jacobian column is (numerically) dependent on the others (the
 structural case: infinite standard error, the interval is the bounds), or when the search for an
-end of its interval did not converge (then that end is the bound, reported honestly as unknown).
+end of its interval did not converge or found a lower cost than the estimate's (the estimate was
+no minimum): then that end is the bound, reported honestly as unknown.
 
 References: Venzon, D. J., Moolgavkar, S. H. (1988), A method for computing profile-likelihood-
 based confidence intervals, Applied Statistics 37(1), 87-94.  Raue, A. et al. (2009), Structural
@@ -209,8 +210,8 @@ class ProfileEnd:
 
 
 def profile_end(resid: Callable[[np.ndarray], np.ndarray], x: np.ndarray, box: Sequence[tuple[float, float]], i: int,
-                side: int, threshold: float, direction: np.ndarray, first_step: float, *, rtol: float = 0.03,
-                maxit: int = 12, inner_nfev: int = 8, inner_ftol: float = 1e-4, diff_step: float = 1e-6) -> ProfileEnd:
+                side: int, threshold: float, direction: np.ndarray, first_step: float, *, rtol: float = 0.05,
+                maxit: int = 12, inner_nfev: int = 8, inner_ftol: float = 1e-3, diff_step: float = 1e-6) -> ProfileEnd:
     """The end on ``side`` (-1 or +1) of ``{theta: P_i(theta) <= threshold}`` (module docstring).
 
     Regula falsi on ``tau(theta) = sqrt(P_i(theta))`` (nearly linear in ``theta``) from ``(x_i,
@@ -283,6 +284,8 @@ def profile_end(resid: Callable[[np.ndarray], np.ndarray], x: np.ndarray, box: S
             point = start
             p_i = float(np.sum(sub(start[others]) ** 2)) - s0
             nfev += 1
+        if p_i < -rtol * threshold:             # a lower cost than at x: x was no minimum
+            return ProfileEnd(bound, "failed", nfev)
         tau = float(np.sqrt(max(p_i, 0.0)))
         if abs(tau - root) <= rtol * root:
             return ProfileEnd(theta, "ok", nfev)
