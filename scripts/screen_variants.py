@@ -15,7 +15,9 @@ run-average fit in that condition, which is fitted first (with ``--avg-maxiter``
 and written to the file as an ``avg`` row unless one is already there; ``both``: the same, the
 average row counted as a result too. ``rate`` is seeded from each signal's own paper fit
 (``seed_nested``). ``--table``: the Markdown table of :func:`variants.markdown` from a rows file
-(``--kind single`` or ``avg`` keeps only those rows).
+(``--kind single`` or ``avg`` keeps only those rows; ``--compare paper rate`` adds the per-fit
+``rate - paper``). To re-fit the runs with other settings from the same starts, begin the new
+rows file with the ``avg`` rows of the first (``grep '"signal": "avg"' rows.jsonl > new.jsonl``).
 """
 
 from __future__ import annotations
