@@ -19,6 +19,10 @@ Prints a markdown table; the target is <= 1 us per step of the pilot driver (noi
 
 from __future__ import annotations
 
+from fmu_driver.blas_threads import one_blas_thread
+
+one_blas_thread()  # as the CLI: before numpy is first imported (a spinning BLAS thread doubled the CPU time)
+
 import argparse
 import os
 import platform

@@ -10,6 +10,10 @@ printed, as on a shared machine the best of N is what the code costs).
 
 from __future__ import annotations
 
+from fmu_driver.blas_threads import one_blas_thread
+
+one_blas_thread()  # as the CLI: before numpy is first imported (a spinning BLAS thread doubled the CPU time)
+
 import argparse
 import platform
 import tempfile

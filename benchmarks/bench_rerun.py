@@ -22,6 +22,10 @@ simulated minute, and the load average.
 
 from __future__ import annotations
 
+from fmu_driver.blas_threads import one_blas_thread
+
+one_blas_thread()  # as the CLI: before numpy is first imported (a spinning BLAS thread doubled the CPU time)
+
 import argparse
 import os
 import platform
