@@ -377,3 +377,55 @@ print(min(faults))
     nanny, kept = (int(subprocess.run([sys.executable, "-c", probe, how], env=env, capture_output=True, text=True,
                                       check=True).stdout.split()[-1]) for how in ("nanny", "keep"))
     assert kept * 3 < nanny, (kept, nanny)
+
+
+def test_scratch_folders_of_killed_runs_are_removed_when_a_worker_starts(tmp_path, monkeypatch):
+    """A run killed with SIGKILL leaves its scratch folder (its lock file, a partial results file);
+    the next worker start removes it once no process holds the lock, and never a live run's folder,
+    a recent one, a folder without a lock, or anything not named as a sweep's scratch."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    from fmu_driver.outputs import LOCK_FILE
+    from fmu_driver.sweep.worker import SCRATCH_PREFIX, remove_stale_scratch
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    hold = ("import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT); "
+            "fcntl.flock(fd, fcntl.LOCK_EX); print('locked', flush=True); time.sleep(600)")
+
+    def scratch(name: str, *, lock: bool = True, old: bool = True) -> tuple[Path, Path]:
+        run = tmp_path / name / "run"
+        run.mkdir(parents=True)
+        (run / "results.parquet.partial").write_bytes(b"half")
+        if lock:
+            (run / LOCK_FILE).write_text("0\n")
+        if old:
+            t = time.time() - 3600
+            os.utime(run, (t, t))
+        return tmp_path / name, run
+
+    killed, killed_run = scratch(SCRATCH_PREFIX + "aaaa-1")
+    live, live_run = scratch(SCRATCH_PREFIX + "bbbb-1")
+    recent, _ = scratch(SCRATCH_PREFIX + "cccc-1", old=False)
+    unlocked, _ = scratch(SCRATCH_PREFIX + "dddd-1", lock=False)
+    other, _ = scratch("someone-else-1")
+    procs = [subprocess.Popen([sys.executable, "-c", hold, str(run / LOCK_FILE)], stdout=subprocess.PIPE, text=True)
+             for run in (killed_run, live_run)]
+    try:
+        assert [p.stdout.readline().strip() for p in procs] == ["locked", "locked"]
+        for run in (killed_run, live_run):     # opening the lock file touched nothing; keep them old
+            os.utime(run, (time.time() - 3600,) * 2)
+        assert remove_stale_scratch() == 0     # both locks held: two live runs
+        procs[0].send_signal(signal.SIGKILL)
+        procs[0].wait(10)
+        assert remove_stale_scratch() == 1
+        assert not killed.exists()
+        assert live.exists() and recent.exists() and unlocked.exists() and other.exists()
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait(10)

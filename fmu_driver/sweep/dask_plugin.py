@@ -17,7 +17,9 @@ worker for the sweep's duration and puts them back at its end:
   memory back to the OS (:func:`fmu_driver.sweep.worker.restore_malloc`).
 
 A registered plugin is set up on every worker, also on workers that join during the sweep (a
-worker a nanny restarted after a crash). Several sweeps on one cluster share the change: it is
+worker a nanny restarted after a crash); setting up also removes the scratch folders that killed
+workers' runs left (:func:`fmu_driver.sweep.worker.remove_stale_scratch`). Several sweeps on one
+cluster share the change: it is
 undone when the last of them ends. Nothing else of the worker is touched.
 """
 
@@ -35,7 +37,9 @@ class SweepPlugin(WorkerPlugin):
     idempotent = False
 
     def setup(self, worker) -> None:
-        from .worker import keep_freed_memory
+        from .worker import keep_freed_memory, remove_stale_scratch
+
+        remove_stale_scratch()
 
         state = getattr(worker, "_fmu_driver_sweeps", None)
         if state is None:

@@ -34,6 +34,41 @@ WARM = ("fmu_driver.runner", "fmu_driver.scenario.build", "fmu_driver.model", "f
         "fmpy.validation")
 
 
+#: a run's scratch folder under the temporary directory: ``<prefix><run id>-<random>/run``
+SCRATCH_PREFIX = "fmu-driver-sweep-run-"
+
+
+def remove_stale_scratch(min_age: float = 600.0) -> int:
+    """Remove the scratch folders that runs of dead worker processes left (a worker killed with
+    SIGKILL cannot clean up): a folder whose run lock (``run/.fmu-driver.lock``, an ``flock`` the
+    kernel drops when its process dies) nobody holds and whose ``run/`` folder has not changed
+    for ``min_age`` seconds. A live run holds its lock; a folder without a lock file is left.
+    Called when a worker starts. Returns the number removed."""
+    import fcntl
+
+    from ..outputs import LOCK_FILE
+
+    removed, now = 0, time.time()
+    for folder in Path(tempfile.gettempdir()).glob(SCRATCH_PREFIX + "*"):
+        run = folder / "run"
+        try:
+            if now - run.stat().st_mtime < min_age:
+                continue
+            fd = os.open(run / LOCK_FILE, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            continue                       # held: a live run
+        else:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed += 1
+        finally:
+            os.close(fd)
+    return removed
+
+
 def warm_up() -> None:
     """Import :data:`WARM`, so that a worker's first run costs what the others do."""
     import importlib
@@ -115,6 +150,7 @@ def set_blobs(blobs: dict[str, bytes], marks: str | None = None) -> None:
 
     one_blas_thread()
     keep_freed_memory()
+    remove_stale_scratch()
     _BLOBS.update(blobs)
     _MARKS[:] = [marks] if marks else []
     warm_up()
@@ -145,7 +181,7 @@ def run_task(task: dict[str, Any], blobs: dict[str, bytes] | None = None) -> dic
     for folder in _MARKS:
         Path(folder, task["id"]).touch()
     row: dict[str, Any] = {"id": task["id"], "status": "failed", "error": "", "traces": None}
-    scratch = Path(tempfile.mkdtemp(prefix=f"fmu-driver-sweep-run-{task['id']}-"))
+    scratch = Path(tempfile.mkdtemp(prefix=f"{SCRATCH_PREFIX}{task['id']}-"))
     summary: dict[str, Any] = {}
     try:
         doc = materialize(task["doc"], task["files"], _BLOBS if blobs is None else blobs)
