@@ -158,7 +158,7 @@ class DaskCluster:
                 plugin = _register_plugin(client, f"fmu-driver-sweep-{tag}")
             queue, suspects = deque(tasks), deque()  # runs to send; runs lost, to try alone one at a time
             tries, alone_losses, shared = {}, {}, [None]
-            times: list[float] = []  # wall times of the runs completed, for the batch size
+            timed = [0.0, 0]  # total wall time and count of the runs completed, for the batch size
             alone = None  # the batch of one suspect in flight
             done = distributed.as_completed()
 
@@ -181,7 +181,7 @@ class DaskCluster:
                     return
                 slots = 2 * max(1, sum(client.nthreads().values()))  # workers may come and go
                 while queue and len(futures) < slots:
-                    mean = sum(times) / len(times) if times else None
+                    mean = timed[0] / timed[1] if timed[1] else None
                     n = batch_size(len(queue), slots, mean, self.batch_seconds)
                     submit([queue.popleft() for _ in range(n)])
 
@@ -196,7 +196,8 @@ class DaskCluster:
                 if not isinstance(result, BaseException):
                     for task, row in zip(batch, result):
                         if math.isfinite(row["wall_time_s"]):
-                            times.append(row["wall_time_s"])
+                            timed[0] += row["wall_time_s"]
+                            timed[1] += 1
                         yield task, row
                 else:
                     killed = type(result).__name__ == "KilledWorker"

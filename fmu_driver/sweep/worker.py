@@ -44,28 +44,21 @@ def remove_stale_scratch(min_age: float = 600.0) -> int:
     kernel drops when its process dies) nobody holds and whose ``run/`` folder has not changed
     for ``min_age`` seconds. A live run holds its lock; a folder without a lock file is left.
     Called when a worker starts. Returns the number removed."""
-    import fcntl
-
-    from ..outputs import LOCK_FILE
+    from ..errors import OutputError
+    from ..outputs import LOCK_FILE, RunLock
 
     removed, now = 0, time.time()
     for folder in Path(tempfile.gettempdir()).glob(SCRATCH_PREFIX + "*"):
         run = folder / "run"
         try:
-            if now - run.stat().st_mtime < min_age:
+            if not (run / LOCK_FILE).is_file() or now - run.stat().st_mtime < min_age:
                 continue
-            fd = os.open(run / LOCK_FILE, os.O_RDWR)
-        except OSError:
-            continue
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
+            lock = RunLock(run).acquire()  # the run's own lock: taken at once only when its holder is gone
+        except (OSError, OutputError):
             continue                       # held: a live run
-        else:
-            shutil.rmtree(folder, ignore_errors=True)
-            removed += 1
-        finally:
-            os.close(fd)
+        lock.release()
+        shutil.rmtree(folder, ignore_errors=True)
+        removed += 1
     return removed
 
 
