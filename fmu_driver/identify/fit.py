@@ -398,8 +398,8 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     cov = covariance(J, r, noise)
     log = [space.bounds[n][2] for n in space.free]
     ends = None
-    if interval == "profile" and _at_minimum(J, r, cov, box, x):
-        H = naive_inverse(J)
+    H = naive_inverse(J) if interval == "profile" else None
+    if H is not None and _at_minimum(J, r, cov, box, x, H):
         ends = []
         for i in range(x.size):
             v, h = cov[i, i], H[i, i]
@@ -414,7 +414,8 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     return intervals(space.free, x, cov, box, to_value, log, ends)
 
 
-def _at_minimum(J: np.ndarray, r: np.ndarray, cov: np.ndarray, box: Sequence[tuple[float, float]], x: np.ndarray) -> bool:
+def _at_minimum(J: np.ndarray, r: np.ndarray, cov: np.ndarray, box: Sequence[tuple[float, float]], x: np.ndarray,
+                H: np.ndarray | None = None) -> bool:
     """Whether ``x`` is a (bound-constrained) minimum, as the profile needs: the Gauss-Newton step
     in the coordinates off their bounds would lower ``|r|^2`` by less than a tenth of the smallest
     standard error's worth (``0.1 min_i V_ii / [(J'J)^-1]_ii``).  A fit stopped early (a short
@@ -425,7 +426,7 @@ def _at_minimum(J: np.ndarray, r: np.ndarray, cov: np.ndarray, box: Sequence[tup
         return True
     step = np.linalg.lstsq(J[:, off], -r, rcond=None)[0]
     gain = float(np.sum((J[:, off] @ step) ** 2))
-    H = np.diag(naive_inverse(J))
+    H = np.diag(naive_inverse(J) if H is None else H)  # (J'J)^-1, when the caller has it
     scale = np.where((H > 0) & np.isfinite(np.diag(cov)), np.diag(cov) / np.where(H > 0, H, 1.0), np.inf)
     return gain <= 0.1 * float(np.min(scale))
 

@@ -159,13 +159,8 @@ def covariance(J: np.ndarray, r: np.ndarray, noise_var: np.ndarray | None = None
     else:
         expected = float(np.sum(noise_var)) * dof / m
         sig = noise_var * max(1.0, rr / expected)
-    # scaled pseudo-inverse of J'J: directions below rcond are not determined
-    norm = np.linalg.norm(J, axis=0)
-    norm[norm == 0] = 1.0
+    norm, inv, Vt, keep = _scaled_pinv(J)
     Js = J / norm
-    U, s, Vt = np.linalg.svd(Js, full_matrices=False)
-    keep = s > 1e-8 * (s[0] if s.size else 1.0)
-    inv = (Vt[keep].T / s[keep] ** 2) @ Vt[keep]
     C = inv @ (Js.T * sig) @ Js @ inv
     C = C / np.outer(norm, norm)
     if not np.all(keep):
@@ -188,11 +183,18 @@ def naive_inverse(J: np.ndarray) -> np.ndarray:
     numpy.ndarray
         ``(p, p)``.
     """
+    norm, inv, _, _ = _scaled_pinv(J)
+    return inv / np.outer(norm, norm)
+
+
+def _scaled_pinv(J: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The pseudo-inverse of ``Js'Js``, ``Js = J / norm`` (unit columns): ``(norm, inv, Vt, keep)``;
+    directions with singular values below ``1e-8`` of the largest are not determined (``~keep``)."""
     norm = np.linalg.norm(J, axis=0)
     norm[norm == 0] = 1.0
     _, s, Vt = np.linalg.svd(J / norm, full_matrices=False)
     keep = s > 1e-8 * (s[0] if s.size else 1.0)
-    return ((Vt[keep].T / s[keep] ** 2) @ Vt[keep]) / np.outer(norm, norm)
+    return norm, (Vt[keep].T / s[keep] ** 2) @ Vt[keep], Vt, keep
 
 
 @dataclass(frozen=True)
