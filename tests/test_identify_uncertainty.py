@@ -216,3 +216,26 @@ def test_true_values_inside_the_95_percent_intervals_all_eight_free():
     assert all(v >= 17 for v in inside.values()), (inside, flagged, width)
     assert all(flagged[n] <= 3 for n in ALL_EIGHT if n != "V_e"), (inside, flagged, width)
     assert width["q_delta"] < 10 and width["W"] < 2 and width["tau_vi"] < 0.1 and width["omega_nm"] < 5, width
+
+
+def test_profile_intervals_identical_over_one_or_two_workers():
+    """The profile ends are searched in forked processes (``workers``); each end is the same
+    computation wherever it runs, so the intervals are equal bit for bit with 1 and 2 workers."""
+    from fmu_driver.identify.fit import ParamSpace, fit, parameter_uncertainty
+    from fmu_driver.identify.recovery import model_case
+    from fmu_driver.model import DriverParams
+
+    true = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
+    case = model_case(true, noise_seed=3, noise_scale=0.1)
+    free = ("q_delta", "W", "tau_vi", "omega_nm")
+    space = ParamSpace(free, fixed={k: v for k, v in true.as_dict().items() if k not in free}).for_cases([case])
+    res = fit([case], space, 0.01, maxiter=1, popsize=2, n_polish=1, x0=true, seed=0, progress=None, polish_maxiter=40)
+    x = space.to_vector(res.params)
+    one = parameter_uncertainty([case], space, x, 0.01, workers=1)
+    two = parameter_uncertainty([case], space, x, 0.01, workers=2)
+    assert {n: u.to_dict() for n, u in one.items()} == {n: u.to_dict() for n, u in two.items()}
+    assert {n: u.to_dict() for n, u in res.uncertainty.items()} == {n: u.to_dict() for n, u in one.items()}
+    # the profile ran (not the linearised fallback): its intervals differ from x +- 1.96 se
+    lin = parameter_uncertainty([case], space, x, 0.01, interval="linear")
+    assert any(one[n].ci95 != lin[n].ci95 for n in free)
+    assert all(one[n].identified for n in free)

@@ -353,7 +353,7 @@ INTERVALS = ("profile", "linear")
 
 
 def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.ndarray, dt: float,
-                          method: str = "periodic", interval: str = "profile") -> dict[str, ParamUncertainty]:
+                          method: str = "periodic", interval: str = "profile", workers: int = 1) -> dict[str, ParamUncertainty]:
     """Standard errors and 95 % intervals of the estimate ``x`` (search space) of ``space.free``.
 
     The Jacobian of the stacked residuals at ``x`` and, for the periodic cost, each case's
@@ -376,6 +376,10 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
         ``"periodic"``, ``"weighted"`` or ``"time"`` (the time cost uses the residual variance only).
     interval : str
         ``"profile"`` (default) or ``"linear"``.
+    workers : int
+        Processes over which the profile ends (two per parameter, independent of each other) are
+        searched (forked, as the polish: :func:`_map_forked`; ``-1``: one per end).  Every end is
+        the same computation in any process, so the intervals do not depend on ``workers``.
 
     Returns
     -------
@@ -400,18 +404,26 @@ def parameter_uncertainty(cases: Sequence[FitCase], space: ParamSpace, x: np.nda
     ends = None
     H = naive_inverse(J) if interval == "profile" else None
     if H is not None and _at_minimum(J, r, cov, box, x, H):
-        ends = []
+        jobs, which = [], []
         for i in range(x.size):
             v, h = cov[i, i], H[i, i]
-            if not (np.isfinite(v) and v > 0 and h > 0):
-                ends.append(None)           # undetermined direction: the bounds (intervals())
-                continue
-            ends.append(tuple(profile_end(obj.residuals, x, box, i, side, v / h * CHI2_95, H[:, i] / h, Z95 * math.sqrt(v))
-                              for side in (-1, 1)))
+            if np.isfinite(v) and v > 0 and h > 0:  # else an undetermined direction: the bounds (intervals())
+                for side in (-1, 1):
+                    jobs.append((obj, x, box, i, side, v / h * CHI2_95, H[:, i] / h, Z95 * math.sqrt(v)))
+                    which.append(i)
+        found = _map_forked(_profile_job, jobs, workers)
+        ends = [tuple(e for e, j in zip(found, which) if j == i) or None for i in range(x.size)]
 
     def to_value(name, xi):
         return space.scale(name) * (10.0 ** xi if space.bounds[name][2] else float(xi))
     return intervals(space.free, x, cov, box, to_value, log, ends)
+
+
+def _profile_job(job):
+    """One end of one profile-likelihood interval (:func:`.uncertainty.profile_end`); top level so a
+    pool can run it."""
+    obj, x, box, i, side, threshold, direction, first_step = job
+    return profile_end(obj.residuals, x, box, i, side, threshold, direction, first_step)
 
 
 def _at_minimum(J: np.ndarray, r: np.ndarray, cov: np.ndarray, box: Sequence[tuple[float, float]], x: np.ndarray,
@@ -487,7 +499,7 @@ def fit(
         them in a ``forkserver`` pool, which re-imports ``__main__``: a script calling ``fit``
         with ``workers != 1`` must guard its entry point (``if __name__ == "__main__":``).
     n_polish : number of best distinct DE members polished by bounded least squares (in parallel
-        over ``workers`` processes).
+        over ``workers`` forked processes, as are the ends of the profile intervals).
     x0 : optional known-good start(s), put into the initial population (e.g. the per-trial
         optima as starts of a fixed-set fit).
     progress : called with one line per generation (generation, best mean VAF); None: silent.
@@ -555,20 +567,28 @@ def fit(
                          "no stable parameter set found in the bounds")
     p = space.to_params(best_x)
     v, ve, _ = evaluate(cases, p, dt, method)
-    unc = parameter_uncertainty(cases, space, best_x, dt, method, interval)
+    unc = parameter_uncertainty(cases, space, best_x, dt, method, interval, workers)
     return FitResult(p, best_f, v, ve, space.on_bound(best_x), nfev, time.perf_counter() - t0, ok, msg, history,
                      unc, dict(space.scales or {}))
 
 
 def _polish_all(jobs: list, workers: int) -> list:
     """:func:`_polish` over ``jobs``, in ``workers`` forked processes (``-1``: one per job)."""
+    return _map_forked(_polish, jobs, workers)
+
+
+def _map_forked(func: Callable, jobs: list, workers: int) -> list:
+    """``[func(j) for j in jobs]``, in ``workers`` forked processes (``-1``: one per job), in order.
+
+    Jobs are handed out one at a time (``chunksize=1``: their run times differ by several times),
+    so a process that finishes early takes the next one."""
     if workers == 1 or len(jobs) < 2:
-        return [_polish(j) for j in jobs]
+        return [func(j) for j in jobs]
     import multiprocessing
 
     n = len(jobs) if workers < 0 else min(workers, len(jobs))
     with multiprocessing.get_context("fork").Pool(n) as pool:
-        return pool.map(_polish, jobs)
+        return pool.map(func, jobs, chunksize=1)
 
 
 def repolish(jobs: Sequence[tuple[Sequence[FitCase], ParamSpace, DriverParams]], dt: float = 0.01, *, method: str = "periodic",
