@@ -140,12 +140,13 @@ def test_csv_columns_by_index_and_forgiving_names(tmp_path):
     np.testing.assert_allclose(d.x, LAB.x, rtol=1e-7, atol=1e-12)
     p = tmp_path / "named.csv"
     write_csv(p, LAB, names={"t": "Time [s]", "f_t": "Target (deg)", "f_d": "Dist", "u": "Stick", "x": "State.X"})
-    d = load_tracking(p, {"t": "time", "f_t": "target", "f_d": "dist", "u": ["stick 1", 5], "x": ["state_x_1", "statex2"]})
-    np.testing.assert_allclose(d.u[:, 1], np.rad2deg(LAB.u[:, 1]), rtol=1e-7, atol=1e-12)  # column 5 is "Stick 2"
+    d = load_tracking(p, {"t": "time", "f_t": "target", "f_d": "dist", "u": ["stick 1", 5], "x": ["state_x_1", "statex2"]},
+                      units="deg")  # "Target (deg)": read as rad it is refused (tests/test_hostile_data.py)
+    np.testing.assert_allclose(d.u[:, 1], LAB.u[:, 1], rtol=1e-7, atol=1e-12)  # column 5 is "Stick 2"
     with pytest.raises(DataError, match=r"named\.csv: column index 9 \(for 'u'\) out of range; the file has columns 0\.\.6"):
-        load_tracking(p, {"t": "time", "f_t": "target", "f_d": "dist", "u": 9, "x": "state x 1"})
+        load_tracking(p, {"t": "time", "f_t": "target", "f_d": "dist", "u": 9, "x": "state x 1"}, units="deg")
     with pytest.raises(DataError, match=r"named\.csv: variable 'stik 1' \(for 'u'\) not found \(did you mean 'Stick 1'\?\)"):
-        load_tracking(p, {"t": "time", "f_t": "target", "f_d": "dist", "u": "stik 1", "x": "state x 1"})
+        load_tracking(p, {"t": "time", "f_t": "target", "f_d": "dist", "u": "stik 1", "x": "state x 1"}, units="deg")
     p.write_text("t,f_t,f_d,u,x 1,x_1\n" + "".join(f"{i / 100},{i},{-i},{i},1,2\n" for i in range(4)))
     with pytest.raises(DataError, match=r"'x1' \(for 'x'\) matches several variables \['x 1', 'x_1'\]"):
         load_tracking(p, {"x": "x1"})

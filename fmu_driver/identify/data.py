@@ -102,15 +102,49 @@ class _Text:
 
 
 def _flatten(prefix: str, value, out: dict) -> None:
-    """Structs become dotted names (``data_C1.u``); everything else one array or a :class:`_Text`."""
+    """Structs become dotted names (``data_C1.u``); everything else one array or a :class:`_Text`.
+
+    A cell array ``c`` (an object array or list) gives its elements as ``c{1}``, ``c{2}``, ... (MATLAB's
+    1-based braces) and, when they are numeric vectors of one length, ``c`` itself as their columns
+    (one run each); a struct array ``s`` gives ``s(1).u``, ... and ``s.u`` as the columns of all its
+    elements' ``u`` (the runs).
+    """
     if isinstance(value, dict):
         for k, v in value.items():
             _flatten(f"{prefix}.{k}" if prefix else str(k), v, out)
     elif isinstance(value, str):
         out[prefix] = _Text("text")
+    elif isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.dtype == object):
+        items = list(np.asarray(value, dtype=object).ravel(order="F")) if isinstance(value, np.ndarray) else list(value)
+        if items and all(isinstance(v, dict) for v in items):  # struct array
+            for i, v in enumerate(items):
+                _flatten(f"{prefix}({i + 1})", v, out)
+            for field in {k for v in items for k in v}:
+                _cell_columns(f"{prefix}.{field}", [v.get(field) for v in items], out)
+        else:  # cell array
+            for i, v in enumerate(items):
+                _flatten(f"{prefix}{{{i + 1}}}", v, out)
+            _cell_columns(prefix, items, out)
     else:
         a = np.asarray(value)
         out[prefix] = a if a.dtype.kind in "biufc" else _Text(f"values of type {a.dtype}")
+
+
+def _cell_columns(name: str, items: list, out: dict) -> None:
+    """``out[name]``: the numeric vectors ``items`` as the columns of one array (runs), or a :class:`_Text`
+    saying why not."""
+    arrays = []
+    for i, v in enumerate(items):
+        a = None if v is None or isinstance(v, (str, dict, list)) else np.asarray(v)
+        if a is None or a.dtype.kind not in "biuf" or a.squeeze().ndim > 1:
+            out[name] = _Text(f"a cell or struct array whose element {i + 1} is not a numeric vector")
+            return
+        arrays.append(a.astype(float).reshape(-1))
+    lengths = sorted({a.size for a in arrays})
+    if len(lengths) != 1:
+        out[name] = _Text(f"a cell or struct array of vectors of unequal lengths {lengths}")
+        return
+    out[name] = np.column_stack(arrays)
 
 
 def _is_hdf5(path: Path) -> bool:
@@ -136,6 +170,22 @@ def _read_mat73(path: Path) -> dict:
             cls = cls.decode() if isinstance(cls, bytes) else str(cls)
             if isinstance(item, h5py.Group):
                 walk(item, name)
+            elif item.dtype == h5py.ref_dtype:  # a cell array: references into '#refs#'
+                cells = {}
+                for i, ref in enumerate(np.asarray(item[()]).T.ravel(order="F")):
+                    target = fh[ref]
+                    if isinstance(target, h5py.Group):
+                        cells[i] = _Text("a struct inside a cell")
+                        continue
+                    tcls = target.attrs.get("MATLAB_class", b"")
+                    tcls = tcls.decode() if isinstance(tcls, bytes) else str(tcls)
+                    cells[i] = _Text("text") if tcls == "char" else np.asarray(target[()]).T
+                for i, v in cells.items():
+                    out[f"{name}{{{i + 1}}}"] = v
+                if any(isinstance(v, _Text) for v in cells.values()):
+                    out[name] = _Text("a cell array whose elements are not all numeric vectors")
+                else:
+                    _cell_columns(name, list(cells.values()), out)
             elif cls == "char":
                 out[name] = _Text("text")
             elif item.attrs.get("MATLAB_empty", 0):
@@ -149,6 +199,8 @@ def _read_mat73(path: Path) -> dict:
     try:
         with h5py.File(path, "r") as fh:
             walk(fh, "")
+    except DataError:
+        raise
     except OSError as err:
         raise DataError(f"{path}: not a readable MATLAB v7.3 (HDF5) file ({err})") from None
     return out
@@ -177,11 +229,15 @@ def _split(line: str, sep: str | None) -> list[str]:
     return [f.strip() for f in (next(csv.reader([line], delimiter=sep)) if sep else line.split())]
 
 
+#: a number written with a decimal comma (``-1,5``, ``2,5e-3``), read when fields are not comma-separated
+_DECIMAL_COMMA = re.compile(r"[+-]?(\d+,\d*|,\d+)([eE][+-]?\d+)?")
+
+
 def _is_number(text: str) -> bool:
     try:
         float(text)
     except ValueError:
-        return False
+        return bool(_DECIMAL_COMMA.fullmatch(text))
     return True
 
 
@@ -193,13 +249,30 @@ def _read_csv(path: Path) -> dict:
         raw = path.read_bytes()
     except OSError as err:
         raise DataError(f"{path}: cannot read ({err.strerror})") from None
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):  # UTF-16 with its byte-order mark (Excel's "Unicode text")
+        try:
+            raw = raw.decode("utf-16").encode("utf-8")
+        except UnicodeDecodeError as err:
+            raise DataError(f"{path}: starts with a UTF-16 byte-order mark but is not UTF-16 text ({err.reason} "
+                            f"at offset {err.start}); expected a text CSV") from None
     nul = raw.find(b"\x00")
     if nul >= 0:
         raise DataError(f"{path}: a binary file (NUL byte at offset {nul}); expected a text CSV with a header row")
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as err:
-        raise DataError(f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start}); expected a text CSV") from None
+        # a Windows export (Excel, LabVIEW) in its 8-bit code page, 'Übung [°]' in a comment or the
+        # header row: read as cp1252; elsewhere (a data row) such a byte is refused
+        line = raw[:err.start].count(b"\n")
+        lines = raw.split(b"\n")
+        header = next((i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith(b"#")), None)
+        try:
+            if not (lines[line].lstrip().startswith(b"#") or line == header):
+                raise UnicodeDecodeError("cp1252", raw, err.start, err.end, "in a data row")
+            text = raw.decode("cp1252")
+        except UnicodeDecodeError:
+            raise DataError(f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start}) in line "
+                            f"{line + 1}; expected a text CSV") from None
     lines = [(i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise DataError(f"{path}: no data rows (only comments or blank lines); expected a header row and data rows")
@@ -216,14 +289,20 @@ def _read_csv(path: Path) -> dict:
     if not body:
         raise DataError(f"{path}: expected a header row and data rows")
     cols: list[list[float]] = [[] for _ in header]
+    comma = sep != ","  # with ';', tab or blanks between fields a comma is the decimal mark (1,5 = 1.5)
     for lineno, line in body:
         row = _split(line, sep)
         if len(row) != len(header):
-            raise DataError(f"{path}: line {lineno} has {len(row)} fields, the header has {len(header)}")
+            hint = (" (decimal commas in a comma-separated file? they are read with ';' or tab between the fields)"
+                    if sep == "," and 2 * len(row) >= 3 * len(header) else "")
+            raise DataError(f"{path}: line {lineno} has {len(row)} fields, the header has {len(header)}{hint}")
         for c, (h, v) in enumerate(zip(header, row)):
             try:
                 cols[c].append(float(v) if v else np.nan)
             except ValueError:
+                if comma and _DECIMAL_COMMA.fullmatch(v):
+                    cols[c].append(float(v.replace(",", ".")))
+                    continue
                 raise DataError(f"{path}: line {lineno}, column '{h}': '{v}' is not a number") from None
     out = {h: np.asarray(v) for h, v in zip(header, cols)}
     out.update({i: a for i, a in enumerate(out.values())})  # 0-based column indices
@@ -235,6 +314,19 @@ def _normalised(name: str) -> str:
     everything but letters and digits dropped (``"State X [deg]"`` -> ``"statex"``)."""
     name = re.sub(r"\s*[\[(][^\])]*[\])]\s*$", "", str(name))
     return re.sub(r"[^0-9a-z]", "", name.lower())
+
+
+#: unit names a column header may end with (``"stick [deg]"``, ``"time (ms)"``) -> the unit
+_HEADER_UNITS = {"deg": "deg", "degree": "deg", "degrees": "deg", "°": "deg", "rad": "rad", "radian": "rad",
+                 "radians": "rad", "s": "s", "sec": "s", "second": "s", "seconds": "s", "ms": "ms",
+                 "min": "min", "h": "h", "us": "us", "µs": "us"}
+
+
+def declared_unit(name) -> str | None:
+    """The unit a column name declares in a trailing ``[...]`` or ``(...)`` (``"stick [deg]"`` ->
+    ``"deg"``), of those in :data:`_HEADER_UNITS`; ``None`` for none or another (``[m]``, ``[N]``)."""
+    m = re.search(r"[\[(]\s*([^\])]+?)\s*[\])]\s*$", name) if isinstance(name, str) else None
+    return _HEADER_UNITS.get(m.group(1).lower()) if m else None
 
 
 def resolve_name(path: Path, raw: dict, name, key: str):
@@ -358,6 +450,8 @@ def load_tracking(
     def label(key: str) -> str:
         return str(names_of(key)[0])
 
+    found_names: list = []  # (signal, the file's variable) as fetched
+
     def fetch(key: str) -> list | None:
         got = []
         for name in names_of(key):
@@ -368,6 +462,7 @@ def load_tracking(
                     raise DataError(f"{path}: variable '{name}' (for '{key}') not found{did_you_mean(name, shown)}; the file has {shown}")
                 return None
             got.append(raw[found])
+            found_names.append((key, found))
         return got
 
     t = _as_runs(path, label("t"), fetch("t"), None)
@@ -389,6 +484,16 @@ def load_tracking(
                 raise DataError(f"{path}: variable '{label(key)}' must be one signal (shared by the runs), has {a.shape[1]} columns")
             a = a[:, 0]
         signals[key] = a
+    for key, found in found_names:  # a unit in a column's header ("stick [deg]") must agree with `units`
+        unit = declared_unit(found)
+        if unit in ("deg", "rad") and key != "t" and unit != units:
+            raise DataError(f"{path}: column '{found}' (for '{key}') is in {unit} by its header, the data "
+                            f"are read as {units}: give --units {unit}")
+        if key == "t" and unit not in (None, "s", "ms"):
+            raise DataError(f"{path}: column '{found}' (for 't') is in {unit} by its header; expected "
+                            "seconds (s or ms)")
+        if key == "t" and unit == "ms":
+            t = t * 1e-3
     for key, a in [("t", t)] + list(signals.items()):
         if a is not None and not np.all(np.isfinite(a)):
             bad = int(np.flatnonzero((~np.isfinite(np.asarray(a).reshape(n, -1))).any(axis=1))[0])
@@ -400,8 +505,13 @@ def load_tracking(
     # written with few digits, e.g. 60 Hz as 0.016667, is still uniform; a gap or jitter is not)
     step = np.diff(t)
     h = float((t[-1] - t[0]) / (n - 1))
-    if h <= 0 or np.any(step <= 0) or np.max(np.abs(t - (t[0] + np.arange(n) * h))) > 0.01 * h:
-        raise DataError(f"{path}: variable '{label('t')}' is not uniformly increasing (steps {step.min():.6g}..{step.max():.6g} s)")
+    off = np.abs(t - (t[0] + np.arange(n) * h)) > 0.01 * abs(h) if h else np.ones(n, bool)
+    if h <= 0 or np.any(step <= 0) or np.any(off):
+        back = np.flatnonzero(step <= 0)
+        k = int(back[0]) + 1 if back.size else int(np.flatnonzero(np.abs(step - h) > 0.01 * abs(h))[0]) + 1
+        what = "goes back or repeats" if back.size else "jumps (a gap or an uneven step)"
+        raise DataError(f"{path}: variable '{label('t')}' is not uniformly increasing: it {what} at sample {k} "
+                        f"({t[k - 1]:.9g} -> {t[k]:.9g} s; steps {step.min():.6g}..{step.max():.6g} s)")
     # a time column written with few digits gives h a little off the true rate: take the rate
     # rounded to 0.01 Hz when its grid fits the time column as well
     rate = round(1.0 / h, 2)
