@@ -27,6 +27,24 @@ from .outputs import os_error_text  # noqa: E402
 from .text import printable  # noqa: E402
 
 
+#: Environment variable that lets an unexpected exception's traceback through (debugging).
+TRACEBACK_ENV = "FMU_DRIVER_TRACEBACK"
+#: Exit code of an unexpected exception (sysexits.h EX_SOFTWARE: an internal software error).
+INTERNAL_ERROR = 70
+
+
+def _innermost_project_frame(err: BaseException) -> str:
+    """`` at fmu_driver/x.py:N`` of the innermost traceback frame inside this package, or ``""``."""
+    import traceback
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    frames = [f for f in traceback.extract_tb(err.__traceback__)
+              if os.path.abspath(f.filename).startswith(os.path.join(root, "fmu_driver") + os.sep)]
+    if not frames:
+        return ""
+    return f" at {os.path.relpath(frames[-1].filename, root)}:{frames[-1].lineno}"
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line (``prog: error: ...; see prog --help``),
     exit status 2, like every other bad input (argparse prints the usage block first)."""
@@ -118,6 +136,20 @@ def _main(argv: list[str]) -> int:
         except KeyboardInterrupt:
             print(f"fmu-driver {args.command}: interrupted", file=sys.stderr)
             return 130
+        except RecursionError:
+            named = getattr(args, "file", None) or getattr(args, "scenario", None)
+            print(f"fmu-driver {args.command}: error: {printable(str(named)) + ': ' if named else ''}nested too "
+                  "deeply to read (arrays or tables within each other thousands of levels deep)", file=sys.stderr)
+            return 1
+        except Exception as err:  # a bug met on the way, not a known bad input: still one line
+            if os.environ.get(TRACEBACK_ENV):
+                raise
+            where = _innermost_project_frame(err)
+            text = str(err).strip().splitlines()[0] if str(err).strip() else ""
+            print(f"fmu-driver {args.command}: internal error: {type(err).__name__}"
+                  f"{': ' + printable(text) if text else ''}{where} (a bug, not your input as far as we "
+                  f"know: rerun with {TRACEBACK_ENV}=1 for the traceback and report it)", file=sys.stderr)
+            return INTERNAL_ERROR
     seen = []
     for w in caught:
         text = f"note: {w.category.__name__}: {str(w.message).splitlines()[0] if str(w.message) else ''}"

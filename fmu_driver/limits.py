@@ -60,7 +60,9 @@ def size_text(n_bytes: float) -> str:
     """``n_bytes`` in binary units, e.g. ``"22.0 TiB"``."""
     for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"):
         if abs(n_bytes) < 1024 or unit == "EiB":
-            return f"{n_bytes:.1f} {unit}" if unit != "B" else f"{int(n_bytes)} B"
+            if unit == "B":
+                return f"{int(n_bytes)} B"
+            return f"{n_bytes:.1f} {unit}" if abs(n_bytes) < 1e6 else f"{n_bytes:.3g} {unit}"  # 1e300 s: no 280 digits
         n_bytes /= 1024
     raise AssertionError  # pragma: no cover
 

@@ -58,6 +58,13 @@ SECTIONS: dict[str, str] = {
 }
 
 _TASKS = tuple(TASKS)
+
+
+def _seed_range(v):
+    """``None`` for a seed in ``[0, 2^53)``, the range of the Philox key (``model/philox.py``)."""
+    if v < 0:
+        return ">= 0"
+    return None if v < 2**53 else "< 2^53 = 9007199254740992 (the noise generator's key)"
 #: The delays' bounds as the meaning texts state them (:mod:`fmu_driver.limits`, checked before any build).
 _DELAY_BOUND = (f"at most {MAX_DELAY_S:g} s, and at most {MAX_DELAY_CELLS} cells of ``driver.dt``: "
                 f"``docs/recording.md``, Limits")
@@ -163,7 +170,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "run": {
         "duration": Key("float", REQUIRED, "s", "Simulated time.", positive),
         "step": Key("float", 0.0, "s", "Communication step h; 0 = the driver's ``dt``.", non_negative),
-        "seed": Key("int", 0, "-", "Seed of every random stream (driver noise, gusts).", non_negative),
+        "seed": Key("int", 0, "-", "Seed of every random stream (driver noise, gusts).", _seed_range),
         "noise": Key("bool", True, "", "Driver measurement and motor noise on/off (off: deterministic)."),
         "analysis_window": Key("float", 0.0, "s", "Summary statistics over the last this many seconds "
                                "(0 = the whole run).", non_negative),

@@ -9,6 +9,7 @@ among one task's keys are the task's own (:meth:`fmu_driver.tasks.TaskKind.check
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -86,6 +87,8 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(p, "", f"cannot read: {err.strerror}") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(p, "", f"not valid TOML: {err}") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise ScenarioError(p, "", "not valid TOML: arrays or inline tables nested too deeply") from None
     return from_dict(doc, p)
 
 
@@ -98,6 +101,7 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
         As :func:`load`.
     """
     file = Path(file)
+    _no_nul(file, doc, "")
     for key in doc:
         if key not in TOP_LEVEL:
             raise ScenarioError(file, "", f"unknown section or key '{key}'{did_you_mean(key, TOP_LEVEL)}; "
@@ -119,6 +123,8 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
             if not isinstance(v, (int, float, bool, str)):
                 raise ScenarioError(file, f"{section}.start.{k}", f"expected a number, boolean or "
                                     f"string, got {type(v).__name__}")
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ScenarioError(file, f"{section}.start.{k}", f"expected a finite number, got {v!r}")
         return FmuSpec(name, t["fmu"], t["fmi_version"], t["interface"], dict(t["start"]))
 
     vehicle = fmu_spec("vehicle", "vehicle", doc["vehicle"])
@@ -147,6 +153,7 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
     TASKS[driver["task"]].check(file, task)
     run = _check_run(file, doc["run"], driver["dt"])
     output = check_table(file, "output", doc.get("output", {}), SCHEMA["output"])
+    _check_output_dir(file, output["dir"])
     connections: dict[str, tuple[str, float, float]] = {}
     wiring: dict[str, dict[str, bool]] = {}
     table = dict(doc.get("connections", {}))
@@ -190,6 +197,31 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
     speed = _check_speed(file, doc["speed"]) if "speed" in doc else {}
     return Scenario(file, top.get("title", ""), vehicle, fmus, driver, task, connections, run, output,
                     speed, ignore, wiring)
+
+
+def _no_nul(file: Path, value: Any, key: str) -> None:
+    """Refuse a NUL character in any string of the document (no path or name can hold one)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if "\x00" in str(k):
+                raise ScenarioError(file, key, f"a key holds a NUL character: {str(k)!r}")
+            _no_nul(file, v, f"{key}.{k}" if key else str(k))
+    elif isinstance(value, list):
+        for v in value:
+            _no_nul(file, v, key)
+    elif isinstance(value, str) and "\x00" in value:
+        raise ScenarioError(file, key, f"expected text without NUL characters, got {value!r}")
+
+
+def _check_output_dir(file: Path, folder: str) -> None:
+    """``[output] dir``: a folder path whose only placeholder is ``{stem}``."""
+    if not folder.strip():
+        raise ScenarioError(file, "output.dir", "expected a folder path, e.g. \"runs/{stem}\", got an empty string")
+    rest = folder.replace("{stem}", "")
+    if "{" in rest or "}" in rest:
+        bad = re.search(r"\{[^}]*\}?|\}", rest).group(0)
+        raise ScenarioError(file, "output.dir", f"unknown placeholder {bad!r} in {folder!r}; the only one is "
+                            "{stem} (the scenario file's name without suffix)")
 
 
 def _ignore_list(file: Path, value: Any) -> list[str]:

@@ -1,0 +1,101 @@
+"""Hostile scenario and sweep files through the CLI (in this process): one line each, nothing written.
+
+Deep nesting (tomllib recurses), NaN start values, seeds beyond the noise generator's key, output
+folders with placeholders other than ``{stem}`` or a NUL, an estimate of 10^300 steps, and a bug
+met on the way (an unexpected exception is one line too, its traceback behind an environment
+variable).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fmu_driver import cli
+from fmu_driver.limits import size_text
+
+ROOT = Path(__file__).resolve().parents[1]
+PITCH = (ROOT / "scenarios" / "pitch_tracking.toml").read_text()
+DEEP = "[" * 3000 + "1" + "]" * 3000
+
+
+def _edit(old: str, new: str) -> str:
+    assert old in PITCH, old
+    return PITCH.replace(old, new)
+
+
+CASES = {
+    "nested 3000 deep (scenario)": (["run", "s.toml", "--out", "o"], _edit("seed = 1", f"seed = 1\nx = {DEEP}"),
+                                    ["s.toml: not valid TOML: arrays or inline tables nested too deeply"]),
+    "nested 3000 deep (validate)": (["validate", "s.toml"], PITCH + f"\n[x]\na = {DEEP}\n",
+                                    ["s.toml: nested too deeply to read"]),
+    "nested 3000 deep (sweep)": (["sweep", "s.toml", "--out", "o"],
+                                 f'base = "pitch_tracking"\n[grid]\n"run.seed" = {DEEP}\n',
+                                 ["s.toml: nested too deeply to read"]),
+    "[vehicle.start] K = nan": (["validate", "s.toml"], _edit("[driver]\n", "[vehicle.start]\nK = nan\n\n[driver]\n"),
+                                ["s.toml: [vehicle.start.K] expected a finite number, got nan"]),
+    "seed = 2^53": (["validate", "--schema-only", "s.toml"], _edit("seed = 1", "seed = 9007199254740992"),
+                    ["[run.seed] out of range: expected < 2^53 = 9007199254740992", "got 9007199254740992"]),
+    "--seed 10^27": (["run", "s.toml", "--seed", "1" + "0" * 27, "--out", "o"], PITCH,
+                     ["[run.seed] out of range: expected < 2^53", "(--seed)"]),
+    "dir = 'runs/{name}'": (["run", "s.toml"], _edit('dir = "runs/{stem}"', 'dir = "runs/{name}"'),
+                            ["[output.dir] unknown placeholder '{name}' in 'runs/{name}'; the only one is {stem}"]),
+    "dir = 'runs/{stem.__class__}'": (["validate", "--schema-only", "s.toml"],
+                                      _edit('dir = "runs/{stem}"', 'dir = "runs/{stem.__class__}"'),
+                                      ["[output.dir] unknown placeholder '{stem.__class__}'"]),
+    "dir = 'runs/{'": (["validate", "--schema-only", "s.toml"], _edit('dir = "runs/{stem}"', 'dir = "runs/{"'),
+                       ["[output.dir] unknown placeholder '{'"]),
+    "dir = ''": (["run", "s.toml"], _edit('dir = "runs/{stem}"', 'dir = ""'),
+                 ["[output.dir] expected a folder path", "got an empty string"]),
+    "dir with a NUL": (["run", "s.toml"], _edit('dir = "runs/{stem}"', 'dir = "runs/a\\u0000b"'),
+                       ["[output.dir] expected text without NUL characters, got 'runs/a\\x00b'"]),
+    "fmu with a NUL": (["validate", "s.toml"], _edit('fmu = "aircraft_pitch"', 'fmu = "a\\u0000.fmu"'),
+                       ["[vehicle.fmu] expected text without NUL characters"]),
+    "dt = 1e-300": (["validate", "--schema-only", "s.toml"], _edit("dt = 0.01", "dt = 1e-300"),
+                    ["[run.duration] too long: 9e+301 steps", "need 6.25e+285 EiB of memory"]),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_hostile_scenario_is_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys, name):
+    argv, text, words = CASES[name]
+    (tmp_path / "s.toml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    code = cli.main(argv)
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert code == 1 and len(lines) == 1 and "Traceback" not in err, err
+    assert lines[0].startswith(f"fmu-driver {argv[0]}: error: "), lines[0]
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # no output folder, no runs/
+
+
+def test_size_text_keeps_huge_estimates_short():
+    assert size_text(5e300) == "4.34e+282 EiB"
+    assert size_text(3 * 1024**4) == "3.0 TiB" and size_text(10) == "10 B"
+
+
+def test_an_unexpected_exception_is_one_line_naming_where(monkeypatch, capsys):
+    """A bug met on the way (not a known bad input) is one line with its type, message and the
+    innermost frame of the package, exit 70; FMU_DRIVER_TRACEBACK=1 lets the traceback through."""
+    def func(args):
+        return {}["missing key"]
+
+    real = cli.build_parser
+
+    def parser(only=None):
+        p = real("scenarios")
+        p._subparsers._group_actions[0].add_parser("inspect").set_defaults(func=func)
+        return p
+
+    monkeypatch.setattr(cli, "build_parser", parser)
+    monkeypatch.delenv(cli.TRACEBACK_ENV, raising=False)
+    assert cli.main(["inspect"]) == cli.INTERNAL_ERROR == 70
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("fmu-driver inspect: internal error: KeyError: 'missing key' "), err
+    assert f"rerun with {cli.TRACEBACK_ENV}=1" in err and "Traceback" not in err
+    monkeypatch.setenv(cli.TRACEBACK_ENV, "1")
+    with pytest.raises(KeyError):
+        cli.main(["inspect"])
