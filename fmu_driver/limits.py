@@ -54,6 +54,10 @@ PLANT_STATES = 16
 MAX_DELAY_S = 1.0
 #: Physiological bound of the preview horizon [s] (our choice, see above).
 MAX_PREVIEW_S = 5.0
+#: Most runs of one sweep file (our choice): every point is resolved and checked before the first
+#: run, about 2.3 KB and 0.16 ms each (a 5000-run grid measured at load 3), so 10^6 runs are about
+#: 2.3 GB and 3 minutes before anything runs; a grid of 2000 x 2000 x 2000 took 22 GB in two minutes.
+MAX_SWEEP_RUNS = 1_000_000
 
 
 def size_text(n_bytes: float) -> str:
@@ -87,6 +91,35 @@ def check_record(file, steps: float, signals: int, *, exact: bool, key: str = "r
                             f"{size_text(need)} of memory for the recorded rows, above the limit of "
                             f"{size_text(MAX_RECORD_BYTES)} (docs/recording.md, Limits); shorten the "
                             f"run, lengthen run.step or record fewer [output] signals")
+
+
+def sweep_runs(sw) -> int:
+    """The number of runs of a loaded sweep file: grid product x zip rows x random draws
+    (``fmu_driver.sweep.expand.points``), counted without making them."""
+    n = sw.n
+    for values in sw.grid.values():
+        n *= len(values)
+    if sw.zip:
+        n *= len(next(iter(sw.zip.values())))
+    return n
+
+
+def check_sweep(sw) -> None:
+    """Refuse a sweep file of more than :data:`MAX_SWEEP_RUNS` runs before any is resolved.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the sweep file, its sections' sizes and the limit.
+    """
+    n = sweep_runs(sw)
+    if n > MAX_SWEEP_RUNS:
+        sizes = " x ".join([f"{len(v)} ({k})" for k, v in sw.grid.items()]
+                           + ([f"{len(next(iter(sw.zip.values())))} zip rows"] if sw.zip else [])
+                           + ([f"{sw.n} random draws"] if sw.random else []))
+        raise ScenarioError(sw.file, "", f"{n:.3g} runs ({sizes}), above the limit of {MAX_SWEEP_RUNS:,} "
+                            f"runs per sweep file (docs/recording.md, Limits); split it into several files "
+                            f"or use fewer values")
 
 
 def check_scenario(sc) -> None:

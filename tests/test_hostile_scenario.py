@@ -18,6 +18,10 @@ from fmu_driver.limits import size_text
 ROOT = Path(__file__).resolve().parents[1]
 PITCH = (ROOT / "scenarios" / "pitch_tracking.toml").read_text()
 DEEP = "[" * 3000 + "1" + "]" * 3000
+#: 1000 x 1000 x 2 runs: refused by their count before any is resolved (that would take ~5 GB)
+GRID = (f'base = "pitch_tracking"\n[grid]\n"run.seed" = {list(range(1000))}\n'
+        f'"driver.params.W" = {[0.01 + i * 1e-5 for i in range(1000)]}\n'
+        '[zip]\n"driver.params.tau_ve" = [0.08, 0.09]\n"driver.params.V_e" = [0.008, 0.009]\n')
 
 
 def _edit(old: str, new: str) -> str:
@@ -52,6 +56,10 @@ CASES = {
                        ["[output.dir] expected text without NUL characters, got 'runs/a\\x00b'"]),
     "fmu with a NUL": (["validate", "s.toml"], _edit('fmu = "aircraft_pitch"', 'fmu = "a\\u0000.fmu"'),
                        ["[vehicle.fmu] expected text without NUL characters"]),
+    "a grid of 2 million runs (sweep)": (["sweep", "s.toml", "--out", "o"], GRID,
+                                         ["s.toml: 2e+06 runs (1000 (run.seed) x 1000 (driver.params.W) x 2 zip "
+                                          "rows), above the limit of 1,000,000 runs per sweep file"]),
+    "a grid of 2 million runs (validate)": (["validate", "s.toml"], GRID, ["s.toml: 2e+06 runs", "limit"]),
     "dt = 1e-300": (["validate", "--schema-only", "s.toml"], _edit("dt = 0.01", "dt = 1e-300"),
                     ["[run.duration] too long: 9e+301 steps", "need 6.25e+285 EiB of memory"]),
 }
