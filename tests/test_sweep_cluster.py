@@ -167,16 +167,64 @@ def test_a_failing_run_inside_a_batch_fails_alone_on_the_cluster(client, tmp_pat
 
 
 def _sweep_state(dask_worker):
-    return (dask_worker.periodic_callbacks["profile"].is_running(), hasattr(dask_worker, "_fmu_driver_sweeps"))
+    pcs = dask_worker.periodic_callbacks
+    return (pcs["profile"].is_running(), pcs["tick"].callback_time, pcs["memory_monitor"].callback_time,
+            hasattr(dask_worker, "_fmu_driver_sweeps"))
 
 
-def test_the_sweep_pauses_the_workers_profiler_and_puts_it_back(client, tmp_path):
+def _server_state(server):
+    """The intervals [ms] of a nanny's or the scheduler's tick and memory monitor (``None``: it has none)."""
+    pcs = server.periodic_callbacks
+    return (pcs["tick"].callback_time, pcs["memory_monitor"].callback_time if "memory_monitor" in pcs else None,
+            hasattr(server, "_fmu_driver_sweeps"))
+
+
+def _dask_intervals():
+    """Dask's configured intervals [ms] of the tick and the memory monitor."""
+    from dask.utils import parse_timedelta
+
+    return (parse_timedelta(dask.config.get("distributed.admin.tick.interval"), "ms") * 1000,
+            parse_timedelta(dask.config.get("distributed.worker.memory.monitor-interval"), "ms") * 1000)
+
+
+def test_the_sweep_sets_the_servers_up_and_puts_them_back(client, tmp_path):
+    """Profiler paused, tick and memory monitor once a second on workers and nannies, the scheduler's
+    tick too, during the sweep (seen from inside it); Dask's own intervals after it."""
+    cluster = client.cluster
+    nannies = list(cluster.workers.values())
+    tick, memory = _dask_intervals()
+    assert (tick, memory) == (20.0, 100.0)  # Dask's defaults, which the sweep must put back
+
+    def states():
+        return (set(client.run(_sweep_state).values()), {_server_state(n) for n in nannies},
+                _server_state(cluster.scheduler)[::2])
+
+    before = ({(True, tick, memory, False)}, {(tick, memory, False)}, (tick, False))
+    assert states() == before
     f = write(tmp_path, 'base = "lane_keeping_crosswind"\n[grid]\n"run.seed" = [1, 2, 3, 4]\n"run.duration" = [1.0]\n')
-    assert set(client.run(_sweep_state).values()) == {(True, False)}
     during = []
-    run_sweep(f, tmp_path / "out", scheduler=client, on_row=lambda row: during.append(set(client.run(_sweep_state).values())))
-    assert during and all(d == {(False, True)} for d in during)
-    assert set(client.run(_sweep_state).values()) == {(True, False)}
+    run_sweep(f, tmp_path / "out", scheduler=client, on_row=lambda row: during.append(states()))
+    assert len(during) == 4 and all(d == ({(False, 1000.0, 1000.0, True)}, {(1000.0, 1000.0, True)}, (1000.0, True))
+                                    for d in during), during
+    assert states() == before
+
+
+def test_the_servers_are_put_back_when_the_last_of_two_sweeps_ends(client):
+    """Two sweeps sharing a cluster: the first to end leaves the set-up to the other."""
+    from fmu_driver.sweep import dask_plugin
+
+    scheduler = client.cluster.scheduler
+    tick = scheduler.periodic_callbacks["tick"].callback_time
+    dask_plugin.slow_scheduler(scheduler)
+    dask_plugin.slow_scheduler(scheduler)
+    assert scheduler.periodic_callbacks["tick"].callback_time == dask_plugin.SLOWED["tick"] > tick
+    dask_plugin.restore_scheduler(scheduler)
+    assert scheduler.periodic_callbacks["tick"].callback_time == dask_plugin.SLOWED["tick"]
+    dask_plugin.restore_scheduler(scheduler)
+    assert scheduler.periodic_callbacks["tick"].callback_time == tick
+    assert not hasattr(scheduler, dask_plugin.STATE)
+    dask_plugin.restore_scheduler(scheduler)  # one restore too many: nothing to undo
+    assert scheduler.periodic_callbacks["tick"].callback_time == tick
 
 
 def test_a_run_that_kills_its_workers_is_recorded_as_failed(client, tmp_path, faulty):  # noqa: F811

@@ -13,8 +13,9 @@ worker function, :func:`fmu_driver.sweep.worker.run_task`:
 * :class:`DaskCluster`: a :class:`distributed.Client` on a scheduler address (or a given
   client); the file bytes are scattered to the workers once (``broadcast=True``); the runs go
   in batches of about half a second of work per Dask task (:func:`batch_size`), one row per
-  run; during the sweep the workers' statistical profiler is paused and their malloc keeps
-  freed memory (:mod:`.dask_plugin`). A worker that dies
+  run; during the sweep the workers' statistical profiler is paused, their malloc keeps
+  freed memory, and the bookkeeping callbacks of workers, nannies and scheduler (the 20 ms
+  event-loop tick, the 100 ms memory monitor) run once a second (:mod:`.dask_plugin`). A worker that dies
   has its tasks rescheduled by the scheduler; a task whose workers kept dying
   (``distributed.scheduler.allowed-failures``) comes back as ``KilledWorker``: the runs of a
   batch are tried again alone, and a run lost alone is submitted again ``retries`` times, then
@@ -27,6 +28,7 @@ import math
 import multiprocessing
 import os
 import tempfile
+import time
 import uuid
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -118,8 +120,8 @@ class DaskCluster:
     """The runs as tasks of a Dask distributed cluster: ``scheduler`` is an address or a :class:`distributed.Client`.
 
     ``batch_seconds``: the work one Dask task aims at (:func:`batch_size`; 0: one run per task);
-    ``tune_workers``: pause the workers' statistical profiler and let their malloc keep freed
-    memory during the sweep (:class:`fmu_driver.sweep.dask_plugin.SweepPlugin`).
+    ``tune_workers``: pause the workers' statistical profiler, let their malloc keep freed
+    memory and slow the servers' bookkeeping callbacks during the sweep (:func:`_tune`).
     """
 
     def __init__(self, scheduler: Any, retries: int = 1, batch_seconds: float = BATCH_SECONDS,
@@ -139,8 +141,9 @@ class DaskCluster:
         (``KilledWorker``: its workers died) has its runs tried again alone, one at a time, not
         charged for it; a run lost alone is tried again ``retries`` times before it is
         recorded as failed: the runs that merely shared a worker with a crashing one complete.
-        While the sweep runs, the workers' statistical profiler is paused and their malloc keeps
-        freed memory (:class:`fmu_driver.sweep.dask_plugin.SweepPlugin`; undone at the end).
+        While the sweep runs, the workers' statistical profiler is paused, their malloc keeps
+        freed memory and the servers' tick and memory monitor run once a second (:func:`_tune`;
+        undone at the end).
         """
         distributed = require_distributed()
         own = not isinstance(self.scheduler, distributed.Client)
@@ -151,11 +154,11 @@ class DaskCluster:
                                  "address of a running 'dask scheduler', e.g. tcp://host:8786") from None
         futures: dict[Any, list[dict]] = {}
         self.batches = []
-        tag, plugin = uuid.uuid4().hex[:8], ""
+        tag, undo = uuid.uuid4().hex[:8], []
         try:
             client.run(warm_up)  # the package's imports, once per worker, outside the runs' wall time
             if self.tune_workers:
-                plugin = _register_plugin(client, f"fmu-driver-sweep-{tag}")
+                undo = _tune(client, f"fmu-driver-sweep-{tag}")
             queue, suspects = deque(tasks), deque()  # runs to send; runs lost, to try alone one at a time
             tries, alone_losses, shared = {}, {}, [None]
             timed = [0.0, 0]  # total wall time and count of the runs completed, for the batch size
@@ -176,10 +179,15 @@ class DaskCluster:
                 done.add(f)
                 return f
 
+            threads = [0, -math.inf]  # the cluster's worker threads, and when asked (perf_counter)
+
             def fill():
                 if not queue:
                     return
-                slots = 2 * max(1, sum(client.nthreads().values()))  # workers may come and go
+                now = time.perf_counter()
+                if now - threads[1] >= 1.0:  # workers may come and go: asked again at most once a second
+                    threads[:] = [sum(client.nthreads().values()), now]
+                slots = 2 * max(1, threads[0])
                 while queue and len(futures) < slots:
                     mean = timed[0] / timed[1] if timed[1] else None
                     n = batch_size(len(queue), slots, mean, self.batch_seconds)
@@ -224,9 +232,9 @@ class DaskCluster:
         finally:
             if futures:
                 client.cancel(list(futures))
-            if plugin:
+            for step in undo:
                 try:
-                    client.unregister_worker_plugin(plugin)
+                    step()
                 except Exception:  # noqa: BLE001 - the cluster went away: nothing left to restore
                     pass
             if own:
@@ -249,15 +257,30 @@ def batch_size(remaining: int, slots: int, mean_run: float | None, seconds: floa
     return max(1, min(by_time, by_share, remaining))
 
 
-def _register_plugin(client, name: str) -> str:
-    """Register :class:`fmu_driver.sweep.dask_plugin.SweepPlugin` as ``name``; ``""`` if the cluster refused it."""
-    from .dask_plugin import SweepPlugin
+def _tune(client, name: str) -> list:
+    """Set the cluster up for the sweep (:mod:`fmu_driver.sweep.dask_plugin`): the worker plugin and
+    the nanny plugin registered as ``name`` and ``name-nanny``, the scheduler's tick slowed.
+    Returns what undoes each part that was accepted (a cluster may refuse one: untuned servers are
+    slower, not wrong, and the sweep goes on)."""
+    from . import dask_plugin
 
+    undo = []
     try:
-        client.register_plugin(SweepPlugin(), name=name)
-    except Exception:  # noqa: BLE001 - untuned workers are slower, not wrong: the sweep goes on
-        return ""
-    return name
+        client.register_plugin(dask_plugin.SweepPlugin(), name=name)
+        undo.append(lambda: client.unregister_worker_plugin(name))
+    except Exception:  # noqa: BLE001
+        pass
+    try:
+        client.register_plugin(dask_plugin.SweepNannyPlugin(), name=f"{name}-nanny")
+        undo.append(lambda: client.unregister_worker_plugin(f"{name}-nanny", nanny=True))
+    except Exception:  # noqa: BLE001
+        pass
+    try:  # a scheduler without fmu-driver installed cannot unpickle the function: left as it is
+        client.run_on_scheduler(dask_plugin.slow_scheduler)
+        undo.append(lambda: client.run_on_scheduler(dask_plugin.restore_scheduler))
+    except Exception:  # noqa: BLE001
+        pass
+    return undo
 
 
 def require_distributed():
