@@ -8,6 +8,12 @@ then a multi-start bounded least-squares polish from the 2 best distinct DE memb
 Targets: one periodic cost evaluation <= 3 ms and the whole replication < 180 s (issue 16; issue 6
 had one fit < 120 s, the replication < 900 s), on this 2-core machine.
 Prints a Markdown table: what, wall time / result, and the time in units of one evaluation.
+
+One evaluation is timed on distinct parameter sets (the base set with every parameter moved by a
+relative 1e-9 k, k = 1..N): a fit case reuses the Riccati solutions of the designs it made last
+where their problems are equal (``lqg.design(reuse=)``, a finite-difference Jacobian's steps), and
+the same set N times would time that reuse, not an evaluation.  The figure is the median over N;
+min and mean are printed beside it.
 """
 
 from fmu_driver.blas_threads import one_blas_thread
@@ -34,15 +40,23 @@ if __name__ == "__main__":
     kw = dict(maxiter=maxiter, workers=workers, n_polish=2, progress=None)
     c5 = case_for(5)
     p = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
-    per = {}
-    for m in ("periodic", "time"):
-        t0 = time.perf_counter()
-        for _ in range(20):
-            case_cost(c5, p, 0.01, m)
-        per[m] = (time.perf_counter() - t0) / 20
+    per, spread = {}, {}
+    for m, reps in (("periodic", 200), ("time", 20)):
+        case_cost(c5, p, 0.01, m)
+        ts = []
+        for k in range(1, reps + 1):
+            pk = p.replace(**{n: v * (1.0 + 1e-9 * k) for n, v in p.as_dict().items() if n in PILOT_MOTION})
+            t0 = time.perf_counter()
+            case_cost(c5, pk, 0.01, m)
+            ts.append(time.perf_counter() - t0)
+        ts.sort()
+        per[m] = ts[len(ts) // 2]
+        spread[m] = (ts[0], sum(ts) / len(ts))
     print("| what | wall time / result | x one evaluation |\n|---|---|---|")
     ok = "meets" if per["periodic"] <= TARGET_EVAL else "MISSES"
-    print(f"| one cost evaluation, periodic | {per['periodic']*1e3:.2f} ms ({ok} <= {TARGET_EVAL*1e3:.0f} ms) | 1.0 |")
+    lo, mean = spread["periodic"]
+    print(f"| one cost evaluation, periodic (median of 200 distinct sets; min {lo*1e3:.2f}, mean {mean*1e3:.2f}) | "
+          f"{per['periodic']*1e3:.2f} ms ({ok} <= {TARGET_EVAL*1e3:.0f} ms) | 1.0 |")
     print(f"| one cost evaluation, time (90 s dlsim) | {per['time']*1e3:.1f} ms | {per['time']/per['periodic']:.2f} |")
     cases = [case_for(i) for i in range(1, 9)] if "--full" in sys.argv else [c5]
     total, per_trial = 0.0, []

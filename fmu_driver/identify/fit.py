@@ -51,7 +51,7 @@ from scipy.optimize import OptimizeResult, differential_evolution, least_squares
 
 from ..errors import DataError, ModelError
 from ..model import DriverParams, design, simulate_closed_loop
-from ..model.frf import forcing_response
+from ..model.frf import TruthResponse, forcing_response
 from .data import TrackingData
 from .uncertainty import CHI2_95, Z95, ParamUncertainty, covariance, intervals, jacobian, naive_inverse, profile_end, remnant_variance
 from .vaf import excited_bins, vaf, vaf_excited
@@ -244,13 +244,45 @@ class FitCase:
         inv = 1.0 / np.maximum(rem, 1e-3 * mean) if mean > 0 else np.ones(rem.size)
         w = np.sqrt(inv / np.mean(inv))
         self.bin_weight = np.r_[w, w]
+        self._truth: dict = {}
+        self._designs: dict = {}
+
+    def __getstate__(self):
+        # the remembered designs are only a cache (design(reuse=)): not sent to worker processes
+        state = dict(self.__dict__)
+        state["_designs"] = {}
+        return state
+
+    def design(self, p: DriverParams, dt: float):
+        """``design(self.task, p, dt)``, reusing the Riccati solutions of the last few designs of this
+        case where their problems are equal (``lqg.design(reuse=)``: number for number the same
+        design; a finite-difference step of a noise or a delay leaves the LQR's, one of ``q_delta``
+        the Kalman filter's unchanged).  The designs a new one reused stay remembered first."""
+        recent = self._designs.setdefault(dt, [])
+        ds = design(self.task, p, dt, reuse=[o for o in recent if o.task is self.task])
+        used = [o for o in recent if o.K is ds.K or o.P is ds.P]
+        recent[:] = (used + [ds] + [o for o in recent if not any(o is u for u in used)])[:DESIGN_MEMORY]
+        return ds
+
+    def truth_response(self, dt: float) -> TruthResponse:
+        """The parameter-independent part of the periodic prediction at the excited bins
+        (:class:`fmu_driver.model.frf.TruthResponse`), computed once per model step (and again
+        if ``task`` was replaced)."""
+        t = self._truth.get(dt)
+        if t is None or t.task is not self.task or t.omega.shape != self.omega.shape or np.any(t.omega != self.omega):
+            t = self._truth[dt] = TruthResponse(self.task, dt, self.omega)
+        return t
+
+
+#: designs a FitCase remembers for reuse (the base point of a Jacobian and its latest neighbours)
+DESIGN_MEMORY = 3
 
 
 def predict(case: FitCase, p: DriverParams, dt: float, method: str = "periodic") -> np.ndarray:
     """Modelled control over the compared window (length ``case.n_win``)."""
-    ds = design(case.task, p, dt)
+    ds = case.design(p, dt)
     if method in PERIODIC:
-        H = forcing_response(ds, case.omega, outputs=("u",))
+        H = forcing_response(ds, case.omega, outputs=("u",), truth=case.truth_response(dt))
         U = np.zeros(case.n_win // 2 + 1, complex)
         U[case.bins] = H[0, 0] * case.Ft + H[0, 1] * case.Fd
         return np.fft.irfft(U, n=case.n_win)
@@ -272,8 +304,8 @@ def case_residuals(case: FitCase, p: DriverParams, dt: float, method: str = "per
     ``method="time"``: ``(u_m - u) / sqrt(sum u^2)`` over the window, ``c = 0``.
     """
     if method in PERIODIC:
-        ds = design(case.task, p, dt)
-        H = forcing_response(ds, case.omega, outputs=("u",))
+        ds = case.design(p, dt)
+        H = forcing_response(ds, case.omega, outputs=("u",), truth=case.truth_response(dt))
         e = (case.Um - H[0, 0] * case.Ft - H[0, 1] * case.Fd) * math.sqrt(2.0 / case.n_win / case.sumsq)
         r = np.r_[e.real, e.imag]
         return r * case.bin_weight if method == "weighted" else r

@@ -26,7 +26,8 @@ Noise intensities are converted to sampled variances ``intensity^2 / dt`` (``lti
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 import scipy.linalg
@@ -35,7 +36,7 @@ from scipy.linalg.lapack import dgesv
 from ..errors import ModelError
 from .lti import delay_taps, noise_std
 from .params import DriverParams
-from .plant import Assembled, assemble
+from .plant import Assembled, Block, assemble, reassemble
 from .tasks import Channel, Task
 
 EXTERNALS = ("delta_hat", "w", "w_t", "w_d")
@@ -67,6 +68,12 @@ class DriverDesign:
     proc_std: np.ndarray          # sampled std of the plant noises (w, w_t, w_d)
     channels: tuple[Channel, ...]  # the task's channels at this step (``task.channels(dt)``)
     preview_distances: np.ndarray | None = None  # read-only copy of ``task.preview_distances(dt)``
+    neuromuscular: Block | None = None  # the arms' block ``nm`` of the internal plant (first of ``task.plant_blocks``)
+    plant_blocks: tuple = field(default=(), repr=False, compare=False)  # ``task.plant_blocks(params, dt)``
+    # the two Riccati problems as solved, ``(A, B, Q, R)`` and their solutions (``design(reuse=)``)
+    lqr_problem: tuple | None = field(default=None, repr=False, compare=False)
+    kalman_problem: tuple | None = field(default=None, repr=False, compare=False)
+    S: np.ndarray | None = field(default=None, repr=False, compare=False)  # LQR Riccati solution
 
     @property
     def raw_inputs(self) -> tuple[str, ...]:
@@ -81,12 +88,16 @@ def _unstable_modes_ok(A: np.ndarray, M: np.ndarray, transpose: bool, tol: float
     (left eigenvector ``w``, ``w^H M != 0``); ``transpose=True``: observability from the
     output matrix ``M`` (right eigenvector ``v``, ``M v != 0``).
     """
-    lam, vec = scipy.linalg.eig(A.T if not transpose else A)
-    Mx = M.T if not transpose else M
+    lam, vec = np.linalg.eig(A.T if not transpose else A)       # LAPACK dgeev, as scipy's (less wrapping)
+    i = np.flatnonzero(np.abs(lam) >= 1.0 - 1e-9)
+    return _reached(vec[:, i], M.T if not transpose else M, tol)
+
+
+def _reached(vecs: np.ndarray, Mx: np.ndarray, tol: float = 1e-10) -> bool:
+    """Whether ``Mx v != 0`` (relative to ``|Mx|``, ``tol``) for every column ``v`` of ``vecs`` (PBH)."""
     scale = np.linalg.norm(Mx) or 1.0
-    for i in np.flatnonzero(np.abs(lam) >= 1.0 - 1e-9):
-        v = vec[:, i] / np.linalg.norm(vec[:, i])
-        if np.linalg.norm(Mx @ v) <= tol * scale:
+    for v in vecs.T:
+        if np.linalg.norm(Mx @ (v / np.linalg.norm(v))) <= tol * scale:
             return False
     return True
 
@@ -113,7 +124,8 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     R : numpy.ndarray
         ``(m, m)`` symmetric positive definite input weight.
     tol : float
-        Relative change of ``H_k`` (1-norm) at which the iteration stops.
+        Relative change of ``H_k`` (1-norm) at which the iteration stops, also when the quadratic
+        convergence predicts the next change below it (``e_k^3 / e_{k-1}^2 <= tol``).
     max_iter : int
         Doubling steps before giving up.
 
@@ -132,6 +144,7 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     n = A.shape[0]
     Ak, Gk, Hk = A.copy(), B @ np.linalg.solve(R, B.T), Q.copy()
     eye = np.eye(n)
+    prev = None
     for _ in range(max_iter):
         # one factorisation of W = I + G H for both right-hand sides (A_k and G_k)
         _, _, WAG, info = dgesv(eye + Gk @ Hk, np.hstack([Ak, Gk]))
@@ -144,8 +157,15 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         Gk = 0.5 * (Gk + Gk.T)
         H_next = 0.5 * (H_next + H_next.T)
         # 1-norms (largest absolute column sum), written out: np.linalg.norm costs as much as a step here
-        if np.abs(H_next - Hk).sum(axis=0).max() <= tol * max(1.0, np.abs(H_next).sum(axis=0).max()):
+        change = np.abs(H_next - Hk).sum(axis=0).max() / max(1.0, np.abs(H_next).sum(axis=0).max())
+        if change <= tol:
             return H_next
+        # in the quadratic phase (e_{k+1} ~ C e_k^2, C ~ e_k / e_{k-1}^2) the next change is about
+        # e_k^3 / e_{k-1}^2: when that is below tol, H_next is already within tol of the limit
+        # (one doubling step fewer; the residual check of solve_dare still applies)
+        if prev is not None and change <= 1e-6 and change < prev and change ** 3 <= tol * prev ** 2:
+            return H_next
+        prev = change
         Hk = H_next
     raise ModelError("the Riccati equation of the design did not converge (doubling algorithm)")
 
@@ -175,25 +195,35 @@ def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what:
     ModelError
         Naming ``what``, if neither solver gives a stabilising solution with a small residual.
     """
-    def residual_ok(X):
+    return _solve_dare(A, B, Q, R, what)[0]
+
+
+def _solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`solve_dare` and the gain ``K = (R + B'XB)^-1 B'XA`` its check computed (the LQR's gain)."""
+    def checked(X):
         if not np.all(np.isfinite(X)):
-            return False
-        K = np.linalg.solve(R + B.T @ X @ B, B.T @ X @ A)
-        res = A.T @ X @ A - X + Q - A.T @ X @ B @ K
+            return None
+        XA, XB = X @ A, X @ B
+        Rb = R + B.T @ XB
+        K = (B.T @ XA) / Rb[0, 0] if Rb.shape == (1, 1) else np.linalg.solve(Rb, B.T @ XA)  # one input: a division
+        res = A.T @ (XA - XB @ K) - X + Q
         scale = max(np.abs(X).max(), np.abs(Q).max(), np.finfo(float).tiny)
-        return (np.abs(res).max() <= 1e-9 * scale
-                and np.abs(np.linalg.eigvals(A - B @ K)).max() < 1.0 - 1e-12)
+        ok = (np.abs(res).max() <= 1e-9 * scale
+              and np.abs(np.linalg.eigvals(A - B @ K)).max() < 1.0 - 1e-12)
+        return K if ok else None
 
     try:
         X = dare_doubling(A, B, Q, R)
-        if residual_ok(X):
-            return X
+        K = checked(X)
+        if K is not None:
+            return X, K
     except (ModelError, np.linalg.LinAlgError):
         pass
     try:
         X = scipy.linalg.solve_discrete_are(A, B, Q, R)
-        if residual_ok(X):
-            return X
+        K = checked(X)
+        if K is not None:
+            return X, K
     except (ValueError, np.linalg.LinAlgError):
         pass
     raise ModelError(f"the {what} Riccati equation has no stabilising solution for these parameters "
@@ -323,7 +353,13 @@ def estimator_system(plant: Assembled, task: Task, params: DriverParams, dt: flo
     return A_X, B_X, G_X, C_X, d, taps
 
 
-def design(task: Task, params: DriverParams, dt: float, predictor: bool = True) -> DriverDesign:
+def _same_problem(a: tuple | None, b: tuple) -> bool:
+    """Whether two Riccati problems ``(A, B, Q, R)`` are equal element for element (``R`` first: cheapest)."""
+    return a is not None and all(x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a[::-1], b[::-1]))
+
+
+def design(task: Task, params: DriverParams, dt: float, predictor: bool = True,
+           reuse: Sequence[DriverDesign] = ()) -> DriverDesign:
     """Design the LQG driver for ``task`` with ``params`` at model step ``dt`` (module steps 1-5).
 
     Every check is made before any Riccati equation is solved. The task is asked once for its
@@ -341,6 +377,14 @@ def design(task: Task, params: DriverParams, dt: float, predictor: bool = True) 
     predictor : bool
         ``True`` (default): the KBL predictor form; ``False``: the Kalman filter on the fully
         delay-augmented system (the reference; same driver, larger Riccati equation).
+    reuse : sequence of DriverDesign
+        Earlier designs (e.g. of the neighbouring parameter sets of a finite-difference Jacobian,
+        which change one parameter at a time): where this design's LQR problem ``(A, B, Q, R)``
+        or Kalman problem ``(A_X', C_X', Q_n, R_n)`` equals one of theirs element for element, its
+        solution and gain are taken (the same arrays) instead of solved again, and the internal
+        plant is updated from one of theirs where only blocks' ``A``, ``B`` differ
+        (``plant.reassemble``).  The solvers are deterministic, so the design is the same number
+        for number with or without ``reuse``.
 
     Returns
     -------
@@ -361,7 +405,15 @@ def design(task: Task, params: DriverParams, dt: float, predictor: bool = True) 
     if previews is not None:
         previews = np.array(previews, float)
         previews.setflags(write=False)
-    plant = assemble(task.plant_blocks(params, dt), EXTERNALS)
+    blocks = tuple(task.plant_blocks(params, dt))
+    plant = None
+    for o in reuse:          # the plant of an earlier design of this task, where only the arms changed
+        if o.task is task and o.dt == dt and o.plant_blocks:
+            plant = reassemble(o.plant, o.plant_blocks, blocks, EXTERNALS)
+            if plant is not None:
+                break
+    if plant is None:
+        plant = assemble(blocks, EXTERNALS)
     A, B = plant.A, plant.B[:, :1]
     Cz, Dz = plant.combo(task.cost)
     if np.any(np.abs(Dz) > 0):
@@ -373,14 +425,22 @@ def design(task: Task, params: DriverParams, dt: float, predictor: bool = True) 
         raise ModelError("the internal plant is not detectable from the driver's senses")
     R = np.array([[params.q_delta]])
     Q = np.outer(Cz, Cz)
-    S = solve_dare(A, B, Q, R, "LQR")
-    K = np.linalg.solve(R + B.T @ S @ B, B.T @ S @ A)
+    lqr = (A, B, Q, R)
+    old = next((o for o in reuse if _same_problem(o.lqr_problem, lqr)), None)
+    S, K = (old.S, old.K) if old is not None else _solve_dare(A, B, Q, R, "LQR")   # K = (R + B'SB)^-1 B'SA
 
     proc = noise_std(task.process_noise(params), dt)
     meas = noise_std(np.array([getattr(params, ch.noise) for ch in channels]), dt)
-    Qn = G_X @ np.diag(proc ** 2) @ G_X.T
+    Qn = (G_X * proc ** 2) @ G_X.T                         # G_X diag(proc^2) G_X'
     Rn = np.diag(meas ** 2)
-    P = solve_dare(A_X.T, C_X.T, Qn, Rn, "Kalman filter")
-    L = np.linalg.solve(C_X @ P @ C_X.T + Rn, C_X @ P).T
+    kalman = (A_X.T, C_X.T, Qn, Rn)
+    old = next((o for o in reuse if _same_problem(o.kalman_problem, kalman)), None)
+    if old is not None:
+        P, L = old.P, old.L
+    else:
+        P = solve_dare(A_X.T, C_X.T, Qn, Rn, "Kalman filter")
+        CP = C_X @ P
+        L = np.linalg.solve(CP @ C_X.T + Rn, CP).T
     return DriverDesign(task, params, dt, plant, K, L, P, A_X, B_X, G_X, C_X, d, taps, meas, proc,
-                        channels=channels, preview_distances=previews)
+                        channels=channels, preview_distances=previews, neuromuscular=blocks[0], plant_blocks=blocks,
+                        lqr_problem=lqr, kalman_problem=kalman, S=S)

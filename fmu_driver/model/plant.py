@@ -69,24 +69,63 @@ def assemble(blocks: Sequence[Block], externals: Sequence[str]) -> Assembled:
     n = sum(b.A.shape[0] for b in blocks)
     m = len(externals)
     out = Assembled(np.zeros((n, n)), np.zeros((n, m)), tuple(externals))
+    eye = np.eye(m)
     for i, name in enumerate(externals):
-        out.signals[name] = (np.zeros(n), np.eye(m)[i])
+        out.signals[name] = (np.zeros(n), eye[i])
     start = 0
     for b in blocks:
         nb = b.A.shape[0]
         sl = slice(start, start + nb)
         Cu, Du = out.rows(b.inputs)
+        out.A[sl, :] = b.B @ Cu          # the block's inputs depend only on the blocks before it
         out.A[sl, sl] += b.A
-        out.A[sl, :] += b.B @ Cu
-        out.B[sl, :] += b.B @ Du
-        E = np.zeros((nb, n))
-        E[:, sl] = np.eye(nb)
-        Cy = b.C @ E + b.D @ Cu
+        out.B[sl, :] = b.B @ Du
+        Cy = b.D @ Cu                    # y = C x_block + D u: C placed at the block's own states
+        Cy[:, sl] += b.C
         Dy = b.D @ Du
         for j, sig in enumerate(b.outputs):
             if sig in out.signals:
                 raise ValueError(f"signal {sig!r} defined twice (block {b.name!r})")
             out.signals[sig] = (Cy[j], Dy[j])
+        start += nb
+    return out
+
+
+def reassemble(previous: Assembled, previous_blocks: Sequence[Block], blocks: Sequence[Block],
+               externals: Sequence[str]) -> Assembled | None:
+    """``assemble(blocks, externals)`` from an earlier assembly of ``previous_blocks``, when the two
+    differ only in the ``A`` and ``B`` of some blocks (the same objects or the same ``C``, ``D``,
+    inputs and outputs): then every signal is unchanged and only those blocks' rows of ``A`` and
+    ``B`` are computed again, as :func:`assemble` computes them (the same numbers).  An
+    identification designs one task for thousands of parameter sets, of which only the
+    neuromuscular block's ``A``, ``B`` change the plant.
+
+    Returns
+    -------
+    Assembled or None
+        ``None`` when the blocks differ otherwise (then call :func:`assemble`).
+    """
+    if tuple(externals) != previous.externals or len(blocks) != len(previous_blocks):
+        return None
+    changed = []
+    for i, (b, o) in enumerate(zip(blocks, previous_blocks)):
+        if b is o:
+            continue
+        if (b.A.shape != o.A.shape or b.B.shape != o.B.shape or b.C.shape != o.C.shape or b.D.shape != o.D.shape
+                or list(b.outputs) != list(o.outputs) or [list(c) for c in b.inputs] != [list(c) for c in o.inputs]
+                or not np.array_equal(b.C, o.C) or not np.array_equal(b.D, o.D)):
+            return None
+        changed.append(i)
+    out = Assembled(previous.A.copy(), previous.B.copy(), previous.externals, previous.signals)
+    start = 0
+    for i, b in enumerate(blocks):
+        nb = b.A.shape[0]
+        if i in changed:
+            sl = slice(start, start + nb)
+            Cu, Du = out.rows(b.inputs)
+            out.A[sl, :] = b.B @ Cu
+            out.A[sl, sl] += b.A
+            out.B[sl, :] = b.B @ Du
         start += nb
     return out
 
