@@ -144,29 +144,34 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     n = A.shape[0]
     Ak, Gk, Hk = A.copy(), B @ np.linalg.solve(R, B.T), Q.copy()
     eye = np.eye(n)
+    # numpy's overhead is a good part of each n ~ 20 step, so a step does only what it must: one
+    # product A_k [W^-1 A_k, W^-1 G_k], no symmetrisation (G_k, H_k stay symmetric to rounding; the
+    # result is symmetrised once), and the 1-norm of H_k (for the relative change) is computed only
+    # once the change is below a tenth of its upper bound |H_k| + |dH_k|, which stands in before
+    scale = max(1.0, np.abs(Hk).sum(axis=0).max())
     prev = None
     for _ in range(max_iter):
         # one factorisation of W = I + G H for both right-hand sides (A_k and G_k)
         _, _, WAG, info = dgesv(eye + Gk @ Hk, np.hstack([Ak, Gk]))
         if info != 0:
             raise np.linalg.LinAlgError("I + G_k H_k is singular")
-        WA, WG = WAG[:, :n], WAG[:, n:]
-        H_next = Hk + Ak.T @ Hk @ WA
-        Gk = Gk + Ak @ WG @ Ak.T
-        Ak = Ak @ WA
-        Gk = 0.5 * (Gk + Gk.T)
-        H_next = 0.5 * (H_next + H_next.T)
+        dH = Ak.T @ Hk @ WAG[:, :n]                  # H_{k+1} - H_k
+        AW = Ak @ WAG                                # (A_{k+1}, A_k W^-1 G_k)
+        Gk = Gk + AW[:, n:] @ Ak.T
+        Ak = AW[:, :n]
+        Hk = Hk + dH
         # 1-norms (largest absolute column sum), written out: np.linalg.norm costs as much as a step here
-        change = np.abs(H_next - Hk).sum(axis=0).max() / max(1.0, np.abs(H_next).sum(axis=0).max())
-        if change <= tol:
-            return H_next
-        # in the quadratic phase (e_{k+1} ~ C e_k^2, C ~ e_k / e_{k-1}^2) the next change is about
-        # e_k^3 / e_{k-1}^2: when that is below tol, H_next is already within tol of the limit
+        change = np.abs(dH).sum(axis=0).max()
+        scale += change                              # >= max(1, |H_{k+1}|_1)
+        if change <= 0.1 * scale:
+            scale = max(1.0, np.abs(Hk).sum(axis=0).max())
+        e = change / scale
+        # converged; or in the quadratic phase (e_{k+1} ~ C e_k^2, C ~ e_k / e_{k-1}^2) the next
+        # change, about e_k^3 / e_{k-1}^2, is below tol: H_k is already within tol of the limit
         # (one doubling step fewer; the residual check of solve_dare still applies)
-        if prev is not None and change <= 1e-6 and change < prev and change ** 3 <= tol * prev ** 2:
-            return H_next
-        prev = change
-        Hk = H_next
+        if e <= tol or (prev is not None and e <= 1e-6 and e < prev and e ** 3 <= tol * prev ** 2):
+            return 0.5 * (Hk + Hk.T)
+        prev = e
     raise ModelError("the Riccati equation of the design did not converge (doubling algorithm)")
 
 
