@@ -225,10 +225,12 @@ def open_description(path: str | Path, require_binary: bool = True) -> Descripti
     if root.find("ModelVariables") is None:  # required by FMI 2.0 Sec. 2.2.1 / 3.0 Sec. 2.4.1; fmpy fails on it
         raise FmuError(f"{p}: invalid modelDescription.xml: no <ModelVariables> element "
                        f"(FMI {version} requires one, empty if the FMU has no variables)")
+    _check_structure(p, root, version)
     try:
         md = read_model_description(str(p), validate=False)
     except Exception as err:  # fmpy raises plain Exceptions for malformed XML
         raise FmuError(f"{p}: invalid modelDescription.xml: {str(err).splitlines()[0]}") from None
+    _check_variables(p, md)
     if md.fmiVersion not in SUPPORTED_VERSIONS:
         raise FmuError(f"{p}: FMI {md.fmiVersion} is not supported (need 2.0 or 3.0)")
     if require_binary:
@@ -237,6 +239,54 @@ def open_description(path: str | Path, require_binary: bool = True) -> Descripti
             raise FmuError(f"{p}: no binary for this platform ({fmpy.platform}); the FMU has binaries "
                            f"for: {', '.join(q for q in platforms if q != 'c-code') or 'none'}")
     return Description(p, md)
+
+
+#: FMI types whose start values are numbers (FMI 2.0 Sec. 2.2.7, FMI 3.0 Sec. 2.4.7)
+_NUMERIC = {"Real", "Integer", "Enumeration", "Float32", "Float64", "Int8", "UInt8", "Int16", "UInt16",
+            "Int32", "UInt32", "Int64", "UInt64"}
+
+
+def _check_structure(p: Path, root: ElementTree.Element, version: str) -> None:
+    """Every ``<ModelStructure>`` reference names a variable: FMI 2.0 by 1-based index into
+    ``<ModelVariables>`` (Sec. 2.2.8), FMI 3.0 by value reference (Sec. 2.4.8); fmpy's own error
+    for a dangling one is a bare "list index out of range"."""
+    variables = [el for el in root.find("ModelVariables") if isinstance(el.tag, str)]
+    structure = root.find("ModelStructure")
+    if structure is None:
+        return
+    if version == "2.0":
+        known, attr, what = set(range(1, len(variables) + 1)), "index", f"the description has {len(variables)} variables"
+    else:
+        known, attr = {el.get("valueReference") for el in variables}, "valueReference"
+        what = "no variable has it"
+    for el in structure.iter():
+        refs = [(attr, el.get(attr))] if el.get(attr) is not None else []
+        refs += [("dependencies", d) for d in (el.get("dependencies") or "").split()]
+        for name, ref in refs:
+            try:
+                value = int(ref) if version == "2.0" else ref
+            except ValueError:
+                value = None
+            if value not in known:
+                raise FmuError(f"{p}: invalid modelDescription.xml: <ModelStructure><{el.tag}> {name} {ref!r} "
+                               f"names no variable ({what})")
+
+
+def _check_variables(p: Path, md: Any) -> None:
+    """Unique variable names (FMI 2.0 Sec. 2.2.7, FMI 3.0 Sec. 2.4.7) and numeric start values that
+    are numbers (fmpy keeps them as text; FMI 3.0 arrays: blank-separated)."""
+    seen: set[str] = set()
+    for v in md.modelVariables:
+        if v.name in seen:
+            raise FmuError(f"{p}: invalid modelDescription.xml: variable name {v.name!r} appears more than once")
+        seen.add(v.name)
+        if v.type in _NUMERIC and isinstance(v.start, str):
+            for token in v.start.split() or [v.start]:
+                try:
+                    float(token)
+                except ValueError:
+                    raise FmuError(f"{p}: invalid modelDescription.xml: variable {v.name!r} ({v.type}) has start "
+                                   f"{v.start!r}: not a number") from None
 
 
 def describe_fmu(path: str | Path) -> list[dict[str, str]]:
