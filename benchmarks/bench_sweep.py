@@ -2,7 +2,11 @@
 workers and on a 2-worker Dask LocalCluster; the sweep's own overhead per run; Dask's per-task
 overhead, and from it where the scheduler would become the limit.
 
-Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct 40] [--repeat 1]``.
+Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct 40] [--repeat 1] [--cpu]``.
+
+Each sweep starts once the previous engine's processes are gone (:func:`settle`: a pool's
+workers exiting, a closed cluster's workers), so that one engine's shutdown is not charged to
+the next; the waits are printed.
 
 * **the run itself**: ``fmu_driver.runner.run_scenario`` (what every sweep task calls) on the
   same resolved scenarios, in a loop in this process, warmed up (``--direct`` of them);
@@ -14,6 +18,13 @@ Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct
 * **gap per run** = steady wall x workers / runs - task: a worker's time per run outside its
   task (dispatch, pickling, the client writing the row, idle);
 * **sweep overhead per run** = gap + the expansion and checks of the sweep file per run;
+* **task on the worker, LocalCluster / local pool of 2** (each round): the ratio of the rows' mean
+  task time, both with both cores busy: what a run costs more on a cluster worker than in a pool
+  process, the figure least moved by the other load of a shared machine;
+* **CPU per process and thread** (``--cpu``, the last round; :class:`CpuSampler`): this
+  process's threads (the sweep loop; the ``IO loop`` of the client, which in a ``LocalCluster``
+  also runs the scheduler and the nannies), each worker's event loop and run thread, the pool's
+  processes, per run, and the whole machine's busy time (other users' processes included);
 * **Dask per task**: ``--tasks`` no-op tasks on the LocalCluster, wall / tasks;
 * **a run on a worker vs the plain process**: ``--overhead`` runs, one at a time, alternated
   between this process, a cluster worker set up as the sweep sets it up
@@ -25,7 +36,8 @@ Usage: ``python benchmarks/bench_sweep.py [--runs 200] [--duration 60] [--direct
 
 The cluster is a ``LocalCluster`` with Dask's default configuration (processes, one thread per
 worker): what a user who starts one gets; the sweep itself sets the workers up (profiler
-paused, malloc keeps freed memory) and sends the runs in batches
+paused, malloc keeps freed memory; the tick and memory monitor of workers, nannies and scheduler
+once a second) and sends the runs in batches
 (:class:`fmu_driver.sweep.engines.DaskCluster`). The row *one run per task, workers as Dask
 leaves them* is the same cluster driven as before both (``--no-baseline`` leaves it out).
 
@@ -83,19 +95,133 @@ def direct(sweep: Path, n: int) -> float:
     return wall / n
 
 
-def sweep(sweep_path: Path, out: Path, workers: int | None, scheduler=None) -> dict:
-    """One sweep into ``out``: total, start and steady wall, runs, the rows' mean task time."""
+def settle(keep=(), timeout: float = 20.0) -> float:
+    """Wait until the previous engine's processes are gone (a pool's workers exiting, a closed
+    cluster's workers): every process under this one but the fork server and the resource
+    tracker, which stay idle, and ``keep`` (pids: the workers of the cluster measured next).
+    Returns the seconds waited."""
+    import psutil
+
+    me, t0 = psutil.Process(), time.perf_counter()
+    while time.perf_counter() - t0 < timeout:
+        try:
+            left = [p for p in me.children(recursive=True)
+                    if p.pid not in keep and not (p.ppid() == me.pid and any(
+                        k in " ".join(p.cmdline()) for k in ("forkserver", "resource_tracker")))]
+        except psutil.Error:
+            left = [None]
+        if not left:
+            break
+        time.sleep(0.05)
+    return time.perf_counter() - t0
+
+
+class CpuSampler:
+    """CPU time of every thread of this process and of every process under it during a sweep
+    (psutil, sampled every ``period`` s from a thread of this process, itself counted apart): a
+    process that exits between two samples loses at most ``period`` s of its time."""
+
+    def __init__(self, period: float = 0.5) -> None:
+        import threading
+
+        import psutil
+
+        self.psutil, self.me, self.period = psutil, psutil.Process(), period
+        self.first, self.last, self.cmd, self.parent = {}, {}, {}, {}
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._loop, name="cpu-sampler", daemon=True)
+        self.names = {}
+
+    def _snap(self) -> None:
+        for p in [self.me] + self.me.children(recursive=True):
+            try:
+                with p.oneshot():
+                    threads, ppid = p.threads(), p.ppid()
+                    if p.pid not in self.cmd:
+                        self.cmd[p.pid] = " ".join(p.cmdline())
+            except self.psutil.Error:
+                continue
+            self.parent[p.pid] = ppid
+            for t in threads:
+                key = (p.pid, t.id)
+                if key not in self.first:  # born after the start: all its time is the sweep's
+                    self.first[key] = (0.0, 0.0) if self.started else (t.user_time, t.system_time)
+                self.last[key] = (t.user_time, t.system_time)
+
+    def _loop(self) -> None:
+        import threading
+
+        self.names[threading.get_native_id()] = "cpu-sampler"
+        while not self.stop.wait(self.period):
+            self._snap()
+
+    def __enter__(self):
+        self.started = False
+        self._snap()
+        self.started = True
+        self.t0, self.cpu0 = time.perf_counter(), self.psutil.cpu_times()
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import threading
+
+        self.stop.set()
+        self.thread.join()
+        self._snap()
+        self.wall = time.perf_counter() - self.t0
+        c1 = self.psutil.cpu_times()
+        self.busy = sum(getattr(c1, k) - getattr(self.cpu0, k) for k in ("user", "system", "nice", "irq", "softirq", "steal")
+                        if hasattr(c1, k))
+        self.names.update({t.native_id: t.name for t in threading.enumerate() if t.native_id not in self.names})
+
+    def table(self, workers: dict[int, str], runs: int) -> list[tuple[str, float]]:
+        """``(label, CPU seconds)`` per process and thread of interest: this process's threads
+        (``IO loop``: the client's and, for a LocalCluster, the scheduler's and the nannies' event
+        loop), each worker's run thread and event loop (``workers``: pid -> name; else the pool's
+        processes), the sampler apart."""
+        rows: dict[str, float] = {}
+        for (pid, tid), (u1, s1) in self.last.items():
+            u0, s0 = self.first[(pid, tid)]
+            cpu = (u1 - u0) + (s1 - s0)
+            if pid == self.me.pid:
+                name = self.names.get(tid, "")
+                label = ("this process: sampler (the benchmark's own)" if name == "cpu-sampler" else
+                         "this process: main thread (sweep loop, rows written)" if name == "MainThread" else
+                         "this process: IO loop (client; LocalCluster: scheduler, nannies)" if name == "IO loop" else
+                         "this process: other threads")
+            elif pid in workers:
+                label = f"{workers[pid]}: " + ("event loop (main thread)" if tid == pid else "threads running the runs")
+            elif "forkserver" in self.cmd.get(pid, "") and self.parent.get(pid) == self.me.pid:
+                label = "fork server (imports, forks)"
+            elif "forkserver" in self.cmd.get(pid, ""):
+                label = "pool workers (each run)"
+            else:
+                label = "other processes under this one"
+            rows[label] = rows.get(label, 0.0) + cpu
+        return sorted(rows.items())
+
+
+def sweep(sweep_path: Path, out: Path, workers: int | None, scheduler=None, cpu: bool = False, keep=()) -> dict:
+    """One sweep into ``out``, once the previous engine's processes are gone (:func:`settle`): total,
+    start and steady wall, runs, the rows' mean task time; ``cpu``: the :class:`CpuSampler` too."""
     from fmu_driver.sweep import run_sweep
 
     stamps = []
+    waited = settle(keep)
+    sampler = CpuSampler() if cpu else None
+    if sampler:
+        sampler.__enter__()
     t0 = time.perf_counter()
     result = run_sweep(sweep_path, out, workers=workers, scheduler=scheduler, progress=False,
                        on_row=lambda row: stamps.append((time.perf_counter() - t0, row["wall_time_s"])))
     total = time.perf_counter() - t0
+    if sampler:
+        sampler.__exit__(None, None, None)
     assert result.failed == 0 and result.ran == len(stamps), (result.failed, result.ran)
     start = stamps[0][0] - stamps[0][1]
     return {"total": total, "start": start, "steady": total - start, "runs": result.ran,
-            "task": sum(w for _, w in stamps) / len(stamps)}
+            "task": sum(w for _, w in stamps) / len(stamps), "settle": waited, "cpu": sampler}
 
 
 def timed_task(task: dict, thread: bool = False) -> tuple[str, float, float, int, float]:
@@ -121,7 +247,7 @@ def worker_overhead(client, sweep_path: Path, n: int) -> dict[str, tuple[float, 
     import statistics
 
     from fmu_driver.sweep import expand, load_sweep
-    from fmu_driver.sweep.dask_plugin import SweepPlugin
+    from fmu_driver.sweep.dask_plugin import SweepPlugin, restore_callbacks, slow_callbacks
     from fmu_driver.sweep.worker import warm_up
 
     sw = load_sweep(sweep_path)
@@ -136,6 +262,12 @@ def worker_overhead(client, sweep_path: Path, n: int) -> dict[str, tuple[float, 
     def teardown(dask_worker):
         SweepPlugin().teardown(dask_worker)
 
+    # this process runs the LocalCluster's scheduler and nannies: their event loop's tick and memory
+    # monitor slowed as a sweep slows them, so that they interrupt the plain process's run no more
+    # than during a sweep
+    cluster = getattr(client, "cluster", None)
+    servers = [cluster.scheduler, *cluster.workers.values()] if cluster is not None else []
+    slowed = [(server, slow_callbacks(server)) for server in servers]
     client.run(warm_up)
     client.run(setup, workers=[tuned])
     try:
@@ -151,6 +283,8 @@ def worker_overhead(client, sweep_path: Path, n: int) -> dict[str, tuple[float, 
                                    client.submit(timed_task, t, workers=[w], pure=False).result())
     finally:
         client.run(teardown, workers=[tuned])
+        for server, previous in slowed:
+            restore_callbacks(server, previous)
     assert all(r[0] == "ok" for v in times.values() for r in v)
     return {k: tuple(statistics.median(r[i] for r in v) for i in range(1, 5)) for k, v in times.items()}
 
@@ -164,10 +298,30 @@ def print_overhead(over: dict, n: int) -> None:
           "system time [ms] |")
     print("|---|---|---|---|---|---|---|")
     for name, label in (("here", "plain process"), ("tuned", "cluster worker as the sweep sets it up (profiler "
-                        "paused, malloc keeps freed memory)"), ("plain", "cluster worker as Dask leaves it")):
+                        "paused, malloc keeps freed memory, tick and memory monitor once a second)"), ("plain", "cluster worker as Dask leaves it")):
         wall, cpu, faults, system = over[name]
         print(f"| {label} | {wall * 1e3:.1f} | {cpu * 1e3:.1f} | {wall / here[0]:.3f} | {cpu / here[1]:.3f} | "
               f"{faults:.0f} | {system * 1e3:.1f} |")
+    print()
+
+
+def print_cpu(rnd: dict, workers: dict[int, str]) -> None:
+    """The :class:`CpuSampler` table of each sweep of a round: CPU per run of each process and thread."""
+    print("CPU time during each sweep of the last round, per run [ms] (psutil, every thread of this process and "
+          "of every process under it; 'machine': all CPUs' busy time, the other helpers' processes included):")
+    names = list(rnd)
+    print("| process / thread | " + " | ".join(names) + " |")
+    print("|---|" + "---|" * len(names))
+    tables = {n: dict(rnd[n]["cpu"].table(workers if "Cluster" in n or "same" in n else {}, rnd[n]["runs"]))
+              for n in names}
+    for label in sorted({lab for t in tables.values() for lab in t}):
+        print(f"| {label} | " + " | ".join(f"{tables[n][label] / rnd[n]['runs'] * 1e3:.1f}" if label in tables[n]
+                                           else "" for n in names) + " |")
+    print("| **all of the sweep's processes** | " + " | ".join(
+        f"**{sum(tables[n].values()) / rnd[n]['runs'] * 1e3:.1f}**" for n in names) + " |")
+    print("| machine (all processes) | " + " | ".join(f"{rnd[n]['cpu'].busy / rnd[n]['runs'] * 1e3:.1f}"
+                                                   for n in names) + " |")
+    print("| steady wall per run | " + " | ".join(f"{rnd[n]['steady'] / rnd[n]['runs'] * 1e3:.1f}" for n in names) + " |")
     print()
 
 
@@ -191,6 +345,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1, help="rounds of the four sweeps, alternated; each "
                     "engine's best round is shown (a loaded machine: take 3); 0: only the run on a worker vs "
                     "the plain process")
+    ap.add_argument("--cpu", action="store_true", help="the CPU time of every process and thread during each "
+                    "sweep of the last round (psutil, sampled every 0.5 s)")
     ap.add_argument("--no-baseline", action="store_true", help="leave out the cluster sweep as before "
                     "(one run per task, workers as Dask leaves them)")
     args = ap.parse_args()
@@ -217,10 +373,12 @@ def main() -> None:
         return
     rounds: list[dict] = []
     sizes: list[int] = []
+    workers: dict[int, str] = {}
     for k in range(args.repeat):
         res = {}
+        cpu = args.cpu and k == args.repeat - 1
         for w in (1, 2):
-            res[f"local pool, {w} worker{'s' * (w > 1)}"] = sweep(f, folder / f"local{w}-{k}", w)
+            res[f"local pool, {w} worker{'s' * (w > 1)}"] = sweep(f, folder / f"local{w}-{k}", w, cpu=cpu)
         # a cluster of its own per round, up only while it is measured (an idle cluster costs the others CPU)
         with distributed.LocalCluster(processes=True, n_workers=2, threads_per_worker=1, dashboard_address=None,
                                       silence_logs=40) as cluster, distributed.Client(cluster) as client:
@@ -229,14 +387,18 @@ def main() -> None:
             order = [("Dask LocalCluster, 2 workers", engine)]
             if not args.no_baseline:
                 order.append(("same, one run per task, workers as Dask leaves them", before))
+            pids = client.run(os.getpid)
+            workers = {pid: f"worker {i + 1}" for i, pid in enumerate(pids[a] for a in sorted(pids))}
             for i, (name, eng) in enumerate(order if k % 2 == 0 else order[::-1]):
-                res[name] = sweep(f, folder / f"cluster{i}-{k}", None, scheduler=eng)
+                res[name] = sweep(f, folder / f"cluster{i}-{k}", None, scheduler=eng, cpu=cpu, keep=set(workers))
             sizes = [len(b) for b in engine.batches]
             if k == args.repeat - 1:
                 over = worker_overhead(client, f, args.overhead)
                 per_task = dask_per_task(client, args.tasks)
         rounds.append(res)
     res = {name: min((r[name] for r in rounds), key=lambda r: r["steady"] / r["runs"]) for name in rounds[0]}
+    cluster_name = "Dask LocalCluster, 2 workers"
+    task_ratio = [r[cluster_name]["task"] / r["local pool, 2 workers"]["task"] for r in rounds]
     load1 = os.getloadavg()
     shutil.rmtree(folder, ignore_errors=True)
 
@@ -253,6 +415,10 @@ def main() -> None:
         for name in rounds[0]:
             print(f"  {name}: " + ", ".join(f"{r['local pool, 1 worker']['steady'] / r[name]['steady']:.2f}x"
                                            for r in rounds))
+        print("  task on the worker per run, LocalCluster / local pool of 2 (both cores busy in both; robust to the "
+              "load the others put on the machine): " + ", ".join(f"{x:.3f}" for x in task_ratio))
+        print("  waited for the previous engine's processes to go before each sweep [s]: " +
+              "; ".join(", ".join(f"{r[n]['settle']:.1f}" for n in r) for r in rounds))
     print("| engine | wall [s] | start [s] | steady wall per run [ms] | speed-up vs 1 local worker, steady (total) "
           "| task on the worker per run [ms] | gap per run [ms] | sweep overhead per run |")
     print("|---|---|---|---|---|---|---|---|")
@@ -268,6 +434,8 @@ def main() -> None:
               f"{base['steady'] / r['steady']:.2f}x ({base['total'] / r['total']:.2f}x) | {r['task'] * 1e3:.0f} | "
               f"{gap * 1e3:.1f} | {o * 1e3:.1f} ms = {o / t_run:.1%} of the run |")
     print()
+    if args.cpu:
+        print_cpu(rounds[-1], workers)
     print_overhead(over, args.overhead)
     rate = 1.0 / per_task
     print(f"Dask per-task overhead (LocalCluster, 2 workers, {args.tasks} no-op tasks, client.map + gather): "
@@ -281,6 +449,8 @@ def main() -> None:
         speed, o = figures[name]
         print(f"  {name} vs 1 local worker: {speed:.2f}x (>= 1.8x: {'met' if speed >= 1.8 else 'NOT met'}); "
               f"sweep overhead {o:.1%} of the run (< 5 %: {'met' if o < 0.05 else 'NOT met'})")
+    print(f"  task on the worker per run, LocalCluster / local pool of 2: {min(task_ratio):.3f} (best round; "
+          "1.000: a run costs on a cluster worker what it costs in a pool process)")
     print(f"  load average now {os.getloadavg()[0]:.1f} (speed-ups need two free cores; the lead measures quiet)")
 
 
