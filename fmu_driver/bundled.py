@@ -12,6 +12,7 @@ from importlib import resources
 from pathlib import Path
 
 from .errors import ScenarioError, did_you_mean
+from .outputs import atomic_output
 
 PACKAGE = "fmu_driver.scenarios"
 
@@ -137,7 +138,8 @@ def copy(name: str, dest: str | Path = ".", force: bool = False) -> list[Path]:
                 raise ScenarioError(t, "", "exists; not overwritten (use --force)")
     dest.mkdir(parents=True, exist_ok=True)
     for f, t in zip(files, targets):
-        shutil.copyfile(f, t)
+        with atomic_output(t) as tmp:  # a full disk leaves no empty copy (the error names the target)
+            shutil.copyfile(f, tmp)
     return targets
 
 

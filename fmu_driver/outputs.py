@@ -18,6 +18,7 @@ Guarantees (``docs/recording.md``, "What is kept on failure"):
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import json
@@ -244,6 +245,70 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
         tmp.unlink(missing_ok=True)
         raise OutputError(f"{p}: cannot write ({os_error_text(err)})") from None
     return p
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike[str]):
+    """A file written whole or not at all: yields a temporary path beside ``path`` (:func:`temp_name`)
+    for the caller to write, then renames it to ``path`` (``os.replace``) once the block completes.
+
+    Exported FMUs, linear-model and report files use it, so a full disk, a read-only folder or an
+    interrupt leaves an earlier ``path`` as it was and no cut file under any name.
+
+    Raises
+    ------
+    OutputError
+        An ``OSError`` in the block or the rename, as one line naming ``path``; any other exception
+        passes through. The temporary file is removed either way.
+    """
+    p = Path(path)
+    tmp = temp_name(p)
+    try:
+        yield tmp
+        with open(tmp, "rb") as fh:  # on disk before the rename: a crash leaves the old file or the new
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{p}: cannot write ({os_error_text(err)})") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def check_writable(path: str | os.PathLike[str], option: str, *, create: bool = False) -> None:
+    """Refuse, before any work, an output file ``path`` (given as ``option``) whose folder does not
+    exist or cannot be written (read-only file system, permissions, disk full): a probe file is
+    created and removed beside it. ``create``: the writer makes missing folders, so the nearest
+    existing one is probed instead.
+
+    Raises
+    ------
+    OutputError
+        One line naming the option and the path.
+    """
+    p = Path(path)
+    folder = p.resolve().parent
+    while create and not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        what = "is not a folder" if folder.exists() else "does not exist"
+        raise OutputError(f"{option} {path}: the folder {folder} {what}")
+    if p.is_dir():
+        raise OutputError(f"{option} {path}: is a folder; expected a file name")
+    probe = temp_name(folder / f"probe-{p.name}")
+    try:
+        with open(probe, "wb") as fh:
+            fh.write(b"\0")
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as err:
+        raise OutputError(f"{option} {path}: cannot write into {folder} ({os_error_text(err)})") from None
+    finally:
+        try:
+            probe.unlink()
+        except OSError:
+            pass
 
 
 def remove_run_files(folder: str | os.PathLike[str]) -> None:

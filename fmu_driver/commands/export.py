@@ -34,6 +34,11 @@ def handler(args) -> int:
     if not (args.out or args.system or args.ssp):
         raise ScenarioError(path, "export", "nothing to write: give --out driver.fmu, --system loop.fmu "
                             "and/or --ssp loop.ssp")
+    from ..outputs import check_writable
+
+    for option in ("out", "system", "ssp"):  # before the build and the C compile, not after
+        if getattr(args, option):
+            check_writable(getattr(args, option), f"--{option}", create=True)
     run = build(load(path), progress=False)
     version = args.fmi_version[0] + ".0"
     if args.out:

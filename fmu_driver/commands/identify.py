@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from ..errors import DataError, FmuDriverError
+from ..outputs import atomic_write_text
 
 
 def _mapping(text: str | None) -> dict | None:
@@ -38,13 +39,13 @@ def _positive(args, *names: str) -> None:
 
 
 def _check_outputs(args) -> None:
-    """Output files' folders must exist before any work is done."""
+    """Output files' folders must exist and be writable before any work is done."""
+    from ..outputs import check_writable
+
     for opt in ("out", "table"):
         v = getattr(args, opt, None)
         if v:
-            folder = Path(v).resolve().parent
-            if not folder.is_dir():
-                raise DataError(f"--{opt} {v}: the folder {folder} does not exist")
+            check_writable(v, f"--{opt}")
 
 
 def _warn(args, line: str) -> None:
@@ -220,7 +221,7 @@ def _run_ae2224i(args) -> dict:
         rows = ae2224i.compare(folder, args.subjects, args.conditions, args.single_runs, lqg=not args.baseline_only,
                                fit_kwargs={**kw, "progress": None}, progress=progress, pattern=args.pattern or ae2224i.DEFAULT_PATTERN)
     if args.table:
-        Path(args.table).write_text(ae2224i.markdown(rows) + "\n")
+        atomic_write_text(args.table, ae2224i.markdown(rows) + "\n")  # whole or not at all
     return {"settings": {k: getattr(args, k) for k in ("seed", "maxiter", "popsize", "n_polish", "polish_maxiter", "workers")}, "rows": rows}
 
 
@@ -266,7 +267,7 @@ def _handler(args) -> int:
         report = runner(args)
     text = json.dumps(report, indent=1, default=float)
     if args.out:
-        Path(args.out).write_text(text + "\n")
+        atomic_write_text(args.out, text + "\n")  # whole or not at all: a full disk keeps no cut report
     else:
         print(text)
     return 0

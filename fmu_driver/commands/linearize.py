@@ -91,6 +91,10 @@ def run(args: argparse.Namespace) -> int:
     from ..supervise import call_supervised
 
     fmu = _resolve(args.fmu)
+    if args.out is not None:  # a folder that cannot be written is refused before the experiments
+        from ..outputs import check_writable
+
+        check_writable(args.out, "--out")
     # the FMU runs in a supervised worker: a crash, exit or signal is one line, not a dead CLI
     model = call_supervised(linearize, fmu, args.inputs, args.outputs, what=f"linearize {fmu}",
                             at=dict(args.at), method=args.method, dt=args.dt,

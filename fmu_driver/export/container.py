@@ -46,6 +46,7 @@ import zipfile
 from pathlib import Path
 
 from ..errors import ExportError
+from ..outputs import atomic_output
 from .system import SystemParts, write_system
 
 #: the container's FMI version (its components may be FMI 2 or 3)
@@ -233,7 +234,8 @@ def write_container(parts: SystemParts, out: str | Path) -> Path:
         unzip.mkdir()
         create_container_fmu(config, unzip, part)
         _finish(part, platforms)
-        shutil.move(str(part), out)
+        with atomic_output(out) as dest:  # a move across file systems is a copy: no cut FMU
+            shutil.copyfile(part, dest)
     return out
 
 

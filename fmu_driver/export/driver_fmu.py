@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
+from ..outputs import atomic_output
 from ..model import Driver
 from .c_driver import driver_source, state_size
 from .c_tasks import measure_source, vr
@@ -168,7 +169,8 @@ def build_model(spec: dict, code: str, out: str | Path, fmi_version: str = "2.0"
     with tempfile.TemporaryDirectory(prefix="fmu-driver-export-") as tmp:
         built = vehicle_fmus.build(write_model(Path(tmp) / spec["name"], spec, code), fmi_version)
     out.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(built, out)
+    with atomic_output(out) as tmp:  # a full disk leaves no cut FMU, an earlier one as it was
+        shutil.copyfile(built, tmp)
     return out
 
 

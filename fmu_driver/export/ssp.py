@@ -25,6 +25,7 @@ from __future__ import annotations
 import zipfile
 from pathlib import Path
 
+from ..outputs import atomic_output
 from .system import SystemParts, write_system
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -115,13 +116,12 @@ def write_ssp(parts: SystemParts, out: str | Path) -> Path:
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    part = out.with_name(out.name + ".part")
-    with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("SystemStructure.ssd", ssd_text(parts))
-        zf.writestr(PARAMETERS, ssv_text(parts))
-        for comp in parts.components:
-            zf.write(comp.fmu, f"resources/{comp.name}.fmu")
-    part.replace(out)
+    with atomic_output(out) as part:  # a full disk leaves no cut package, an earlier one as it was
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd_text(parts))
+            zf.writestr(PARAMETERS, ssv_text(parts))
+            for comp in parts.components:
+                zf.write(comp.fmu, f"resources/{comp.name}.fmu")
     return out
 
 

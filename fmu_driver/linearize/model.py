@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import DataError
+from ..outputs import atomic_write_text
 
 __all__ = ["LinearModel", "FORMAT"]
 
@@ -163,8 +164,8 @@ class LinearModel:
                "inputs": self.inputs, "outputs": self.outputs,
                **{k: getattr(self, k).tolist() for k in "ABCD"},
                "operating_point": self.operating_point, "quality": self.quality, "source": self.source}
-        path.write_text(json.dumps(doc, indent=1, default=_jsonable))
-        return path
+        text = json.dumps(doc, indent=1, default=_jsonable)
+        return atomic_write_text(path, text)  # whole or not at all (a full disk keeps no cut file)
 
     @classmethod
     def from_json(cls, path: str | Path) -> "LinearModel":

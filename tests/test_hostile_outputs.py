@@ -1,0 +1,101 @@
+"""Files other than a run's: written whole or not at all, and refused early where they cannot be.
+
+A full disk is simulated with ``RLIMIT_FSIZE`` (SIGXFSZ ignored: writes past the limit fail with
+EFBIG, as ``tests/test_faults.py`` does for runs); a folder that cannot be written with a path
+under a regular file (root ignores permission bits, so no chmod).
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import resource
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fmu_driver.errors import OutputError
+from fmu_driver.outputs import atomic_output, check_writable
+from tracking_cases import lab_record, write_csv
+
+
+def test_atomic_output_keeps_the_earlier_file_on_any_failure(tmp_path):
+    p = tmp_path / "model.json"
+    p.write_text("earlier")
+    with pytest.raises(OutputError, match=r"model\.json: cannot write \(disk full \(no space left on device\)\)"):
+        with atomic_output(p) as tmp:
+            tmp.write_text("half")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_output(p) as tmp:
+            tmp.write_text("half")
+            raise KeyboardInterrupt
+    assert p.read_text() == "earlier" and sorted(q.name for q in tmp_path.iterdir()) == ["model.json"]
+    with atomic_output(p) as tmp:
+        tmp.write_text("new")
+    assert p.read_text() == "new" and sorted(q.name for q in tmp_path.iterdir()) == ["model.json"]
+
+
+def test_check_writable_names_the_option(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputError, match=r"--out .*file/r\.json: the folder .*file is not a folder"):
+        check_writable(tmp_path / "file" / "r.json", "--out")
+    with pytest.raises(OutputError, match=r"--out .*missing/r\.json: the folder .*missing does not exist"):
+        check_writable(tmp_path / "missing" / "r.json", "--out")
+    with pytest.raises(OutputError, match=r"--out .*: is a folder; expected a file name"):
+        check_writable(tmp_path, "--out")
+    check_writable(tmp_path / "new" / "deeper" / "d.fmu", "--system", create=True)  # the writer makes folders
+    check_writable(tmp_path / "r.json", "--out")
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["file"]  # the probe is gone
+
+
+def _limited(limit: int):
+    def pre():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    return pre
+
+
+def _cli(cwd: Path, *argv: str, limit: int | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    return subprocess.run([sys.executable, "-m", "fmu_driver.cli", *argv], cwd=cwd, capture_output=True, text=True,
+                          timeout=300, env=env, preexec_fn=_limited(limit) if limit else None)
+
+
+def test_scenarios_copy_on_a_full_disk_names_the_target_and_leaves_nothing(tmp_path):
+    r = _cli(tmp_path, "scenarios", "copy", "pitch_tracking", "here", limit=200)
+    assert r.returncode == 1, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0] == ("fmu-driver scenarios: error: here/pitch_tracking.toml: cannot write "
+                                            "(file too large (file size limit reached: disk quota or ulimit -f))"), r.stderr
+    assert list((tmp_path / "here").iterdir()) == []
+
+
+def test_an_identify_report_on_a_full_disk_keeps_the_earlier_one(tmp_path):
+    m = write_csv(tmp_path / "lab.csv", lab_record(n_periods=2, runs=1), names={"t": "t", "f_t": "ft", "f_d": "fd", "u": "u", "x": "x"})
+    mapping = ",".join(f"{k}={'+'.join(v) if isinstance(v, list) else v}" for k, v in m.items())
+    (tmp_path / "r.json").write_text("the earlier report\n")
+    r = _cli(tmp_path, "identify", "data", "lab.csv", "--mapping", mapping, "--units", "deg", "--baseline-only",
+             "--quiet", "--out", "r.json", limit=64)
+    assert r.returncode == 1, r.stderr
+    assert r.stderr == "fmu-driver identify: error: r.json: cannot write (file too large (file size limit reached: " \
+                       "disk quota or ulimit -f))\n", r.stderr
+    assert (tmp_path / "r.json").read_text() == "the earlier report\n"
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["lab.csv", "r.json"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["identify", "data", "lab.csv", "--mapping", "t=t", "--out", "file/r.json"],
+    ["linearize", "aircraft_pitch", "--input", "u", "--outputs", "theta", "--out", "file/l.json"],
+    ["export", "pitch_tracking", "--system", "file/loop.fmu"],
+])
+def test_an_output_under_a_file_is_refused_before_any_work(tmp_path, argv):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "lab.csv").write_text("t,u\n0,1\n")
+    r = _cli(tmp_path, *argv)
+    option = next(a for a in argv if a.startswith("--") and a not in ("--mapping", "--input", "--outputs"))
+    assert r.returncode == 1 and r.stderr.count("\n") == 1, r.stderr
+    assert f"error: {option} file/" in r.stderr and "is not a folder" in r.stderr, r.stderr
