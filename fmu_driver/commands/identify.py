@@ -19,6 +19,8 @@ def _mapping(text: str | None) -> dict | None:
         if "=" not in item:
             raise DataError(f"--mapping: expected name=variable pairs, got '{item}'")
         k, v = item.split("=", 1)
+        if k.strip() in out:
+            raise DataError(f"--mapping: '{k.strip()}' given twice")
         out[k.strip()] = [s for s in v.strip().split("+")] if "+" in v else v.strip()
     return out
 
@@ -46,6 +48,41 @@ def _check_outputs(args) -> None:
         v = getattr(args, opt, None)
         if v:
             check_writable(v, f"--{opt}")
+
+
+def _min_dt() -> tuple[float, float, int]:
+    """(the shortest model step, the longest fitted delay, the delay cells): the fitted delays (up to
+    the upper bound of tau_vi, tau_ve in identify.fit.BOUNDS) must fit the delay registers of
+    limits.MAX_DELAY_CELLS cells (a 1 ns step ran for hours)."""
+    from ..identify.fit import BOUNDS
+    from ..limits import MAX_DELAY_CELLS
+
+    tau = max(BOUNDS["tau_vi"][1], BOUNDS["tau_ve"][1])
+    return tau / MAX_DELAY_CELLS, tau, MAX_DELAY_CELLS
+
+
+def _check_settings(args) -> None:
+    """The fit's settings, before any data is read: one line naming the option."""
+    if args.seed is not None and not 0 <= args.seed < 2**32:
+        raise DataError(f"--seed {args.seed}: expected a whole number in 0 .. 2^32 - 1 (the search's random stream)")
+    if args.workers is not None and not (args.workers >= 1 or args.workers == -1):
+        raise DataError(f"--workers {args.workers}: expected 1 or more processes, or -1 (one per CPU)")
+    for name in ("maxiter", "n_polish", "polish_maxiter"):
+        v = getattr(args, name)
+        if v is not None and v < 0:
+            raise DataError(f"--{name.replace('_', '-')} {v}: expected 0 or more")
+    if args.popsize is not None and args.popsize < 1:
+        raise DataError(f"--popsize {args.popsize}: expected 1 or more (a multiplier of the population)")
+    low, tau, cells = _min_dt()
+    if args.dt is not None and 0 < args.dt < low:
+        raise DataError(f"--dt {args.dt}: expected >= {low:g} s: the fitted delays (up to {tau:g} s) would need "
+                        f"more than {cells} delay cells (docs/recording.md, Limits)")
+    if args.what == "pitch":
+        from ..identify.pitch_experiment import N_TRIALS
+
+        bad = [t for t in args.trials if not 1 <= t <= N_TRIALS]
+        if bad or not args.trials:
+            raise DataError(f"--trials: expected trials 1..{N_TRIALS}, got {bad or 'none'}")
 
 
 def _warn(args, line: str) -> None:
@@ -260,6 +297,7 @@ def _handler(args) -> int:
     if args.scheduler and args.what == "pitch":
         raise DataError("--scheduler: identify pitch fits in this process; expected identify data or ae2224i")
     _check_outputs(args)
+    _check_settings(args)
     # numpy/scipy RuntimeWarnings (overflow in a rejected candidate, ...) are not for the user:
     # bad input is refused by explicit checks, and non-finite fit results are reported as such
     with warnings.catch_warnings():
@@ -274,10 +312,19 @@ def _handler(args) -> int:
 
 
 def _trials(text: str) -> list[int]:
-    if "-" in text:
-        a, b = text.split("-")
-        return list(range(int(a), int(b) + 1))
-    return [int(x) for x in text.split(",")]
+    """``1-8`` (an increasing range), ``1,5,8`` or ``3``: the whole numbers, in order."""
+    import argparse
+
+    try:
+        if "-" in text.strip().lstrip("-"):
+            a, b = text.split("-")
+            if int(b) < int(a):
+                raise ValueError
+            return list(range(int(a), int(b) + 1))
+        return [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected whole numbers as a range a-b with a <= b (1-8) or a "
+                                         "list (1,5,8)") from None
 
 
 def register(subparsers) -> None:

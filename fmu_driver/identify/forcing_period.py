@@ -38,6 +38,9 @@ from .vaf import excited_bins
 
 #: consecutive periods must agree to this fraction of their power (``d(T)``)
 REPEAT_TOL = 1e-3
+#: ``d(L)`` above which a given period (``--period``) is refused: looser than :data:`REPEAT_TOL`,
+#: a forcing written with few digits still passes; a wrong period gives ``d`` of order 1
+GIVEN_REPEAT_TOL = 0.01
 #: a sample belongs to the periodic part when it equals its value one period later to this x RMS
 START_TOL = 1e-2
 #: a one-period record: this fraction of the forcing's power ...
@@ -214,6 +217,12 @@ def analyse_forcing(data: TrackingData, *, period: float | None = None, window: 
         how = "given"
         if n >= 2 * lag:
             repeat = repeat_error(s, lag)
+            if repeat > GIVEN_REPEAT_TOL:  # a wrong period would pass the window checks with one period
+                found = _detect_lag(s)
+                hint = f"; the forcing repeats every {_fmt(found[0] * dt)} s" if found else ""
+                raise DataError(f"{period_option} {period}: f_t/f_d of {src} do not repeat with that period (their "
+                                f"difference over the last two periods holds {100 * repeat:.3g} % of their power, "
+                                f"expected < {100 * GIVEN_REPEAT_TOL:g} %){hint}")
     else:
         found = _detect_lag(s)
         if found is not None:

@@ -16,6 +16,8 @@ Either way the model is validated against the FMU by a multisine experiment over
 
 from __future__ import annotations
 
+import math
+
 from pathlib import Path
 from typing import Mapping, Sequence
 
@@ -91,8 +93,15 @@ def linearize(fmu_path: str | Path, inputs: Sequence[str] | str, outputs: Sequen
         where = f"{fmu.path.name} at {at or 'its start values'}"
         if dt is None:
             de = fmu.md.defaultExperiment
-            dt = float(de.stepSize) if de is not None and de.stepSize else DEFAULT_DT
-        if dt <= 0:
+            step = de.stepSize if de is not None else None
+            try:
+                dt = float(step) if step else DEFAULT_DT
+            except ValueError:
+                dt = float("nan")
+            if not 0 < dt < math.inf:
+                raise ModelError(f"{fmu.path.name}: <DefaultExperiment stepSize={step!r}> is not a positive "
+                                 "step [s]; give the experiments' step (--dt)")
+        if not 0 < dt < math.inf:  # also NaN
             raise ModelError(f"linearize: dt = {dt}: a positive step [s] is expected")
         use_me = method.startswith("me") or (method == "auto" and fmu.has_me)
         if use_me and not fmu.has_me:
