@@ -179,3 +179,17 @@ def test_cli_units_disagreeing_with_the_header_is_one_line(tmp_path, capsys, mon
     assert err == ("fmu-driver identify: error: lab.csv: column 'target [deg]' (for 'f_t') is in deg by its header, "
                    "the data are read as rad: give --units deg\n")
     assert not (tmp_path / "r.json").exists()
+
+
+def test_a_waypoint_file_with_semicolons_decimal_commas_units_and_bom_reads_as_the_plain_one(tmp_path):
+    from fmu_driver.forcing.paths import WaypointPath
+
+    (tmp_path / "eu.csv").write_bytes("\ufeff# Strecke Übung\r\nx [m];y (m);Kommentar\r\n0;0;a\r\n10,5;1,25;b\r\n20;2;c\r\n"
+                                      .encode("utf-8"))
+    (tmp_path / "plain.csv").write_text("x,y\n0,0\n10.5,1.25\n20,2\n")
+    x = np.linspace(0, 20, 41)
+    np.testing.assert_array_equal(WaypointPath.from_csv(tmp_path / "eu.csv").y(x),
+                                  WaypointPath.from_csv(tmp_path / "plain.csv").y(x))
+    (tmp_path / "bad.csv").write_text("x;y\n0;0\n10.5;1,25,3\n")
+    with pytest.raises(DataError, match=r"bad\.csv: line 3, column 'y': expected a number in m, got '1,25,3'"):
+        WaypointPath.from_csv(tmp_path / "bad.csv")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -140,14 +141,19 @@ class WaypointPath(TargetPath):
     def from_csv(cls, path: str | os.PathLike, kind: str = "pchip") -> "WaypointPath":
         """Read waypoints from a CSV file with a header naming columns ``x`` and ``y`` [m].
 
-        Blank lines and lines starting with ``#`` are skipped; other columns are ignored.
+        Blank lines and lines starting with ``#`` are skipped; other columns are ignored. UTF-8
+        (a BOM is dropped); comma, semicolon or tab separated (from the header line; with ';' or tab a
+        decimal comma is read); a unit after a name (``x [m]``) is allowed.
         Errors are :class:`DataError` naming the file, line, column and the expectation.
         """
         p = Path(path)
         try:
-            with open(p, newline="") as fh:
-                lines = [(i, row) for i, row in enumerate(csv.reader(fh), start=1)
-                         if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")]
+            with open(p, newline="", encoding="utf-8-sig") as fh:
+                text = fh.read()
+            first = next((ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")), "")
+            sep = next((c for c in (",", ";", "\t") if c in first), ",")
+            lines = [(i, row) for i, row in enumerate(csv.reader(text.splitlines(), delimiter=sep), start=1)
+                     if row and any(c.strip() for c in row) and not row[0].lstrip().startswith("#")]
         except OSError as err:
             raise DataError(f"{p}: cannot read the waypoint file ({err.strerror})") from None
         except (csv.Error, UnicodeDecodeError) as err:
@@ -155,7 +161,7 @@ class WaypointPath(TargetPath):
         if not lines:
             raise DataError(f"{p}: empty; expected a header line naming columns x and y")
         header_line, header = lines[0]
-        names = [c.strip().lower() for c in header]
+        names = [re.sub(r"\s*[\[(]\s*m\s*[\])]\s*$", "", c.strip().lower()) for c in header]  # "x [m]" is x
         cols = {}
         for name in ("x", "y"):
             if name not in names:
@@ -170,7 +176,7 @@ class WaypointPath(TargetPath):
                     raise DataError(f"{p}: line {lineno}, column '{name}': missing value (row has {len(row)} fields)")
                 text = row[j].strip()
                 try:
-                    v = float(text)
+                    v = float(text.replace(",", ".") if sep != "," and text.count(",") == 1 and "." not in text else text)
                 except ValueError:
                     raise DataError(f"{p}: line {lineno}, column '{name}': expected a number in m, got {text!r}") from None
                 if not math.isfinite(v):
