@@ -323,7 +323,7 @@ def test_batch_size_takes_a_share_of_what_is_left_capped_by_the_time_target():
     from fmu_driver.sweep.engines import batch_size
 
     assert batch_size(196, 4, None) == 1  # nothing timed yet: one run
-    assert batch_size(196, 4, 0.1) == 5  # 0.5 s of 0.1 s runs
+    assert batch_size(196, 4, 0.1) == 10 and batch_size(196, 4, 0.1, seconds=0.5) == 5  # 1 s (0.5 s) of 0.1 s runs
     assert batch_size(196, 4, 0.01) == math.ceil(196 / 8)  # short runs: a share of what is left
     assert [batch_size(r, 4, 0.001) for r in (40, 16, 9, 8, 1)] == [5, 2, 2, 1, 1]
     assert batch_size(100, 4, 2.0) == 1 and batch_size(100, 4, 0.1, seconds=0) == 1  # long runs; batching off

@@ -12,7 +12,7 @@ worker function, :func:`fmu_driver.sweep.worker.run_task`:
   alone ``retries + 1`` times is recorded as failed.
 * :class:`DaskCluster`: a :class:`distributed.Client` on a scheduler address (or a given
   client); the file bytes are scattered to the workers once (``broadcast=True``); the runs go
-  in batches of about half a second of work per Dask task (:func:`batch_size`), one row per
+  in batches of about a second of work per Dask task (:func:`batch_size`), one row per
   run; during the sweep the workers' statistical profiler is paused, their malloc keeps
   freed memory, and the bookkeeping callbacks of workers, nannies and scheduler (the 20 ms
   event-loop tick, the 100 ms memory monitor) run once a second (:mod:`.dask_plugin`). A worker that dies
@@ -111,9 +111,12 @@ def _context():
     return multiprocessing.get_context("spawn")
 
 
-#: the work one Dask task aims at [s]: Dask's own cost per task (1.7-4.7 ms measured here,
-#: ``bench_sweep.py``) is then below 1 % of it, and the last batches still spread over the workers
-BATCH_SECONDS = 0.5
+#: the work one Dask task aims at [s]: Dask's own cost per task (1.7-4.7 ms of wall measured here,
+#: ``bench_sweep.py``; 15 ms of CPU over the client's, scheduler's and worker's event loops with the
+#: machine loaded, psutil) is then below 1-2 % of it, and the last batches still spread over the
+#: workers (:func:`batch_size` shrinks them towards the end); 0.5 s gave one run per task at a load
+#: where a lane-keeping run takes 0.3-0.4 s
+BATCH_SECONDS = 1.0
 
 
 class DaskCluster:
