@@ -142,3 +142,20 @@ def test_fmi3_structure_references_are_value_references(tmp_path):
     bad = xml.replace(first.group(0), '<Output valueReference="4242"', 1)
     with pytest.raises(FmuError, match=r"<ModelStructure><Output> valueReference '4242' names no variable"):
         open_description(_zip(tmp_path, "bad.fmu", bad), require_binary=False)
+
+
+def test_fmi3_array_variables_are_listed_but_never_exchanged(tmp_path):
+    """An FMI 3.0 array (``<Dimension>``) read or written as a scalar would be its first element only:
+    inspect shows its shape, connecting, setting or recording it is one line, the outputs leave it out."""
+    from fmu_driver.errors import FmuError
+    from fmu_driver.fmi import open_description
+
+    xml = (FMUS / "testcar3" / "modelDescription.xml").read_text()
+    xml = xml.replace('<Float64 name="time"', '<Float64 name="pos" valueReference="20" causality="output">'
+                      '<Dimension start="2"/></Float64>\n    <Float64 name="time"', 1)
+    d = open_description(_zip(tmp_path, "arr.fmu", xml), require_binary=False)
+    assert {r["name"]: r["type"] for r in d.rows()}["pos"] == "Float64[2]"
+    assert "pos" not in d.names("output") and "lat_pos" in d.names("output")
+    with pytest.raises(FmuError, match=r"car: variable 'pos' is an FMI 3\.0 array \[2\]; only scalar variables can "
+                                       r"be connected, set or recorded"):
+        d.variable("pos", "car")

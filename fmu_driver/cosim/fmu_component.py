@@ -104,7 +104,8 @@ class FmuComponent:
         self._vars = d.scalar  # read by scenario._has until it uses has_variable
         self._start = {k: check_start_value(d, k, v, self.name) for k, v in (start_values or {}).items()}
         self.inputs, self.outputs, self.parameters = (
-            [Variable(v.name, v.unit, v.description) for v in d.variables.values() if v.causality == c]
+            [Variable(v.name, v.unit, v.description) for v in d.variables.values()
+             if v.causality == c and not v.dimensions]  # FMI 3 arrays: not exchanged (Description.variable)
             for c in ("input", "output", "parameter"))
         self._inst: Instance | None = None
         self._last_log: list[str] = []

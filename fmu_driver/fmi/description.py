@@ -34,6 +34,16 @@ class VariableInfo:
     description: str
     value_reference: int
     initial: str | None
+    #: FMI 3.0 array variables: one entry per ``<Dimension>`` (its size, or ``"vr <n>"`` when a
+    #: structural parameter gives it); ``()`` for a scalar
+    dimensions: tuple = ()
+
+
+def _dimensions(v: Any) -> tuple:
+    """The ``<Dimension>`` sizes of an FMI 3.0 array variable (``"vr <n>"`` for a structural
+    parameter's), ``()`` for a scalar (FMI 3.0 Sec. 2.4.7.8)."""
+    return tuple(d.start if d.start is not None else f"vr {d.valueReference}"
+                 for d in (getattr(v, "dimensions", None) or ()))
 
 
 def _unit(v: Any) -> str:
@@ -67,7 +77,7 @@ class Description:
         self.scalar = {v.name: v for v in md.modelVariables}
         self.variables = {v.name: VariableInfo(v.name, v.causality or "", v.variability or "", v.type,
                                                _unit(v), v.start, v.description or "", v.valueReference,
-                                               v.initial)
+                                               v.initial, _dimensions(v))
                           for v in md.modelVariables}
 
     # ------------------------------------------------------------------ interfaces
@@ -131,12 +141,17 @@ class Description:
             Unknown name: close matches and (the first 40 of) all variables.
         """
         try:
-            return self.scalar[name]
+            v = self.scalar[name]
         except KeyError:
             names = list(self.scalar)
             listing = ", ".join(names[:40]) + (" ..." if len(names) > 40 else "")
             raise FmuError(f"{who or self.path.name}: FMU {self.model_name!r} has no variable {name!r}"
                            f"{did_you_mean(name, names, n=3)}; its variables are: {listing}") from None
+        dims = self.variables[name].dimensions
+        if dims:  # a scalar get/set would read or write its first element only
+            raise FmuError(f"{who or self.path.name}: variable {name!r} is an FMI 3.0 array "
+                           f"[{', '.join(map(str, dims))}]; only scalar variables can be connected, set or recorded")
+        return v
 
     def info(self, name: str, who: str | None = None) -> VariableInfo:
         """The :class:`VariableInfo` of ``name`` (same error as :meth:`variable`)."""
@@ -144,8 +159,8 @@ class Description:
         return self.variables[name]
 
     def names(self, causality: str) -> list[str]:
-        """Names of the variables of ``causality`` in description order."""
-        return [v.name for v in self.variables.values() if v.causality == causality]
+        """Names of the scalar variables of ``causality`` in description order (arrays left out)."""
+        return [v.name for v in self.variables.values() if v.causality == causality and not v.dimensions]
 
     def unit(self, name: str) -> str:
         return self.variables[name].unit
@@ -173,7 +188,8 @@ class Description:
 
     def rows(self) -> list[dict[str, str]]:
         """Rows (name, causality, variability, type, unit, start, description), all strings."""
-        return [{"name": v.name, "causality": v.causality, "variability": v.variability, "type": v.type,
+        return [{"name": v.name, "causality": v.causality, "variability": v.variability,
+                 "type": v.type + (f"[{','.join(map(str, v.dimensions))}]" if v.dimensions else ""),
                  "unit": v.unit, "start": "" if v.start is None else str(v.start),
                  "description": v.description} for v in self.variables.values()]
 
