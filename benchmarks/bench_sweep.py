@@ -20,7 +20,7 @@ the next; the waits are printed.
 * **sweep overhead per run** = gap + the expansion and checks of the sweep file per run;
 * **task on the worker, LocalCluster / local pool of 2** (each round): the ratio of the rows' mean
   task time, both with both cores busy: what a run costs more on a cluster worker than in a pool
-  process, the figure least moved by the other load of a shared machine;
+  process (a light other load moves it less than the speed-ups; a heavy one moves everything);
 * **CPU per process and thread** (``--cpu``, the last round; :class:`CpuSampler`): this
   process's threads (the sweep loop; the ``IO loop`` of the client, which in a ``LocalCluster``
   also runs the scheduler and the nannies), each worker's event loop and run thread, the pool's
@@ -212,16 +212,26 @@ def sweep(sweep_path: Path, out: Path, workers: int | None, scheduler=None, cpu:
     sampler = CpuSampler() if cpu else None
     if sampler:
         sampler.__enter__()
+    busy0 = _busy()
     t0 = time.perf_counter()
     result = run_sweep(sweep_path, out, workers=workers, scheduler=scheduler, progress=False,
                        on_row=lambda row: stamps.append((time.perf_counter() - t0, row["wall_time_s"])))
     total = time.perf_counter() - t0
+    busy = (_busy() - busy0) / total
     if sampler:
         sampler.__exit__(None, None, None)
     assert result.failed == 0 and result.ran == len(stamps), (result.failed, result.ran)
     start = stamps[0][0] - stamps[0][1]
     return {"total": total, "start": start, "steady": total - start, "runs": result.ran,
-            "task": sum(w for _, w in stamps) / len(stamps), "settle": waited, "cpu": sampler}
+            "task": sum(w for _, w in stamps) / len(stamps), "settle": waited, "cpu": sampler, "busy": busy}
+
+
+def _busy() -> float:
+    """CPU seconds the whole machine has been busy (all processes, all CPUs; psutil)."""
+    import psutil
+
+    c = psutil.cpu_times()
+    return sum(getattr(c, k, 0.0) for k in ("user", "system", "nice", "irq", "softirq", "steal"))
 
 
 def timed_task(task: dict, thread: bool = False) -> tuple[str, float, float, int, float]:
@@ -415,8 +425,11 @@ def main() -> None:
         for name in rounds[0]:
             print(f"  {name}: " + ", ".join(f"{r['local pool, 1 worker']['steady'] / r[name]['steady']:.2f}x"
                                            for r in rounds))
-        print("  task on the worker per run, LocalCluster / local pool of 2 (both cores busy in both; robust to the "
-              "load the others put on the machine): " + ", ".join(f"{x:.3f}" for x in task_ratio))
+        print("  task on the worker per run, LocalCluster / local pool of 2 (both cores busy in both; moved less than "
+              "the speed-ups by a light other load, not by a heavy one): " + ", ".join(f"{x:.3f}" for x in task_ratio))
+        print("  the machine's busy cores during each sweep (all processes; the 1-worker sweep alone on the machine: "
+              "about 1.0, more: other load): " +
+              "; ".join(", ".join(f"{r[n]['busy']:.2f}" for n in r) for r in rounds))
         print("  waited for the previous engine's processes to go before each sweep [s]: " +
               "; ".join(", ".join(f"{r[n]['settle']:.1f}" for n in r) for r in rounds))
     print("| engine | wall [s] | start [s] | steady wall per run [ms] | speed-up vs 1 local worker, steady (total) "
