@@ -98,3 +98,21 @@ def test_fit_case_residuals_do_not_depend_on_what_it_evaluated_before():
 from fmu_driver.model import DriverParams  # noqa: E402
 
 PILOT_TRUE = DriverParams(q_delta=0.05, V_e=1e-3, V_omega=1e-2, W=5e-3, tau_vi=0.18, tau_ve=0.12, omega_nm=11.0, zeta_nm=0.3)
+
+
+def test_doubling_settled_and_unsettled_agree_with_scipy():
+    """``settle=True`` (solve_dare's retry: also A_k gone) gives the same solution as scipy's QZ
+    solver, as the ordinary stop does."""
+    import scipy.linalg
+
+    from fmu_driver.model.lqg import dare_doubling
+
+    rng = np.random.default_rng(4)
+    A = rng.standard_normal((12, 12)) * 0.4
+    A[0, 0] = 1.0
+    B = rng.standard_normal((12, 2))
+    Q = np.diag(rng.random(12))
+    R = np.diag([0.5, 2.0])
+    ref = scipy.linalg.solve_discrete_are(A, B, Q, R)
+    for settle in (False, True):
+        np.testing.assert_allclose(dare_doubling(A, B, Q, R, settle=settle), ref, rtol=1e-9, atol=1e-11)

@@ -102,8 +102,11 @@ def _reached(vecs: np.ndarray, Mx: np.ndarray, tol: float = 1e-10) -> bool:
     return True
 
 
+_TINY = np.finfo(float).tiny
+
+
 def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
-                  tol: float = 1e-13, max_iter: int = 80) -> np.ndarray:
+                  tol: float = 1e-13, max_iter: int = 80, settle: bool = False) -> np.ndarray:
     """Stabilising solution of ``X = A'XA - A'XB (R + B'XB)^-1 B'XA + Q`` by structure-preserving doubling.
 
     The SDA of Chu, Fan, Lin & Wang (2004), "Structure-preserving algorithms for periodic discrete-time
@@ -124,8 +127,12 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     R : numpy.ndarray
         ``(m, m)`` symmetric positive definite input weight.
     tol : float
-        Relative change of ``H_k`` (1-norm) at which the iteration stops, also when the quadratic
-        convergence predicts the next change below it (``e_k^3 / e_{k-1}^2 <= tol``).
+        Relative change of ``H_k`` (1-norm) at which the iteration stops.
+    settle : bool
+        Also wait for ``A_k`` to vanish (``max |A_k| <= 1e-10``; with ``tol``), or for ``H_k`` to stop
+        changing at all.  The change of ``H_k`` is not monotone: along a closed-loop mode close to
+        the unit circle it can dip near ``tol`` for several steps before that mode's share arrives,
+        and a solution taken in the dip is not stabilising.  :func:`solve_dare` retries so.
     max_iter : int
         Doubling steps before giving up.
 
@@ -148,8 +155,7 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     # product A_k [W^-1 A_k, W^-1 G_k], no symmetrisation (G_k, H_k stay symmetric to rounding; the
     # result is symmetrised once), and the 1-norm of H_k (for the relative change) is computed only
     # once the change is below a tenth of its upper bound |H_k| + |dH_k|, which stands in before
-    scale = max(1.0, np.abs(Hk).sum(axis=0).max())
-    prev = None
+    scale = max(np.abs(Hk).sum(axis=0).max(), _TINY)
     for _ in range(max_iter):
         # one factorisation of W = I + G H for both right-hand sides (A_k and G_k)
         _, _, WAG, info = dgesv(eye + Gk @ Hk, np.hstack([Ak, Gk]))
@@ -162,22 +168,18 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         Hk = Hk + dH
         # 1-norms (largest absolute column sum), written out: np.linalg.norm costs as much as a step here
         change = np.abs(dH).sum(axis=0).max()
-        scale += change                              # >= max(1, |H_{k+1}|_1)
+        scale += change                              # >= |H_{k+1}|_1
         if change <= 0.1 * scale:
-            scale = max(1.0, np.abs(Hk).sum(axis=0).max())
-        e = change / scale
-        # converged; or in the quadratic phase (e_{k+1} ~ C e_k^2, C ~ e_k / e_{k-1}^2) the next
-        # change, about e_k^3 / e_{k-1}^2, is below tol: H_k is already within tol of the limit
-        # (one doubling step fewer; the residual check of solve_dare still applies)
-        if e <= tol or (prev is not None and e <= 1e-6 and e < prev and e ** 3 <= tol * prev ** 2):
+            scale = max(np.abs(Hk).sum(axis=0).max(), _TINY)
+        if change <= tol * scale and (not settle or change == 0.0 or np.abs(Ak).max() <= 1e-10):
             return 0.5 * (Hk + Hk.T)
-        prev = e
     raise ModelError("the Riccati equation of the design did not converge (doubling algorithm)")
 
 
 def solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what: str) -> np.ndarray:
     """Stabilising DARE solution: :func:`dare_doubling` (about 2x faster than QZ here, and robust
-    where QZ reordering fails), else ``scipy.linalg.solve_discrete_are``.
+    where QZ reordering fails), again with ``settle=True`` if its solution fails the check, else
+    ``scipy.linalg.solve_discrete_are`` (10-40x the doubling's time on 20-50 states).
 
     A solution is accepted only if its residual is small relative to ``X`` and ``Q`` and it is
     stabilising: ``A - B K`` with ``K = (R + B'XB)^-1 B'XA`` has every eigenvalue inside the unit
@@ -217,13 +219,14 @@ def _solve_dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, what
               and np.abs(np.linalg.eigvals(A - B @ K)).max() < 1.0 - 1e-12)
         return K if ok else None
 
-    try:
-        X = dare_doubling(A, B, Q, R)
-        K = checked(X)
-        if K is not None:
-            return X, K
-    except (ModelError, np.linalg.LinAlgError):
-        pass
+    for settle in (False, True):
+        try:
+            X = dare_doubling(A, B, Q, R, settle=settle)
+            K = checked(X)
+            if K is not None:
+                return X, K
+        except (ModelError, np.linalg.LinAlgError):
+            pass
     try:
         X = scipy.linalg.solve_discrete_are(A, B, Q, R)
         K = checked(X)
