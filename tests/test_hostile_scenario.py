@@ -107,3 +107,43 @@ def test_an_unexpected_exception_is_one_line_naming_where(monkeypatch, capsys):
     monkeypatch.setenv(cli.TRACEBACK_ENV, "1")
     with pytest.raises(KeyError):
         cli.main(["inspect"])
+
+
+LANE = (ROOT / "scenarios" / "lane_keeping_crosswind.toml").read_text()
+
+
+@pytest.mark.parametrize("argv, text, words", [
+    (["run", "/dev/zero"], None, "/dev/zero: not a regular file (a device, FIFO or socket); expected a TOML file"),
+    (["validate", "/dev/zero"], None, "/dev/zero: not a regular file (a device, FIFO or socket); expected a TOML file"),
+    (["sweep", "/dev/zero"], None, "/dev/zero: not a regular file"),
+    (["export", "/dev/zero", "--out", "d.fmu"], None, "/dev/zero: not a regular file"),
+    (["validate", "fifo.toml"], None, "fifo.toml: not a regular file (a device, FIFO or socket)"),
+    (["identify", "data", "/dev/zero", "--mapping", "t=t"], None,
+     "/dev/zero: not a regular file (a device, FIFO or socket); expected a .csv or .mat data file"),
+    (["identify", "data", "fifo.toml", "--mapping", "t=t"], None, "fifo.toml: not a regular file"),
+    (["linearize", "/dev/zero", "--input", "u", "--outputs", "y"], None, "/dev/zero: not an FMU (a device, FIFO or socket"),
+    (["validate", "s.toml"], PITCH.replace("[run]", '[run]\nreference_file = "/dev/zero"', 1),
+     "[run.reference_file] /dev/zero: not a regular file"),
+    (["validate", "s.toml"], PITCH.replace("motion = true", 'motion = true\ninternal_model = "file"\nmodel_file = "/dev/zero"', 1),
+     "[driver.model_file] /dev/zero: cannot read a linear model: not a regular file"),
+    (["validate", "s.toml"], LANE.replace('path = "straight"', 'path = "csv"\npath_file = "fifo.toml"', 1),
+     "fifo.toml: not a regular file (a device, FIFO or socket); expected a waypoint CSV"),
+])
+def test_devices_and_fifos_are_refused_before_they_are_read(tmp_path, monkeypatch, capsys, argv, text, words):
+    """/dev/zero would be read until memory runs out, a FIFO blocks for ever: one line instead."""
+    import os
+    import resource
+
+    os.mkfifo(tmp_path / "fifo.toml")
+    if text is not None:
+        assert text not in (PITCH, LANE)
+        (tmp_path / "s.toml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    resource.setrlimit(resource.RLIMIT_AS, (8 * 1024**3, hard))  # a regression fails fast, not by the OOM killer
+    try:
+        code = cli.main(argv)
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    err = capsys.readouterr().err
+    assert code == 1 and err.count("\n") == 1 and words in err, err

@@ -39,6 +39,11 @@ def handler(args) -> int:
 
     if args.workers is not None and args.workers < 0:
         raise FmuDriverError(f"--workers {args.workers}: expected 0 (one per CPU) or more")
+    from pathlib import Path
+
+    from ..scenario.load import check_text_file
+
+    check_text_file(Path(args.file))  # /dev/zero, a FIFO: refused before anything reads it
     sw = load_sweep(args.file)
     check_sweep(sw)  # the number of runs, before any is resolved
     if args.plot:  # refused before any run, not after

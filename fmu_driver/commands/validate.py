@@ -8,6 +8,8 @@ not). ``docs/own-fmu.md`` says what each means.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("validate", help="check a scenario file without running it",
@@ -24,6 +26,9 @@ def handler(args) -> int:
     from ..scenario.summary import check_reference
     from ..sweep.check import is_sweep_file, validate_sweep
 
+    from ..scenario.load import check_text_file
+
+    check_text_file(Path(args.file))  # /dev/zero, a FIFO: refused before anything reads it
     if is_sweep_file(args.file):  # a sweep file: every point checked, the first one built
         from ..limits import check_sweep
         from ..sweep import load_sweep

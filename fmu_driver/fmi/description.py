@@ -227,6 +227,8 @@ def open_description(path: str | Path, require_binary: bool = True) -> Descripti
             if "modelDescription.xml" not in zf.namelist():
                 raise FmuError(f"{p}: not an FMU (no modelDescription.xml in the archive)")
             xml = zf.read("modelDescription.xml")
+    elif not p.is_dir():
+        raise FmuError(f"{p}: not an FMU (a device, FIFO or socket; expected an .fmu file or an extracted FMU folder)")
     elif not (p / "modelDescription.xml").is_file():
         raise FmuError(f"{p}: not an FMU (directory without modelDescription.xml)")
     else:

@@ -147,6 +147,8 @@ class WaypointPath(TargetPath):
         Errors are :class:`DataError` naming the file, line, column and the expectation.
         """
         p = Path(path)
+        if p.exists() and not p.is_file() and not p.is_dir():  # /dev/zero: read until memory ends
+            raise DataError(f"{p}: not a regular file (a device, FIFO or socket); expected a waypoint CSV")
         try:
             with open(p, newline="", encoding="utf-8-sig") as fh:
                 text = fh.read()

@@ -434,7 +434,9 @@ def load_tracking(
     """
     path = Path(path)
     if not path.is_file():
-        raise DataError(f"{path}: no such file")
+        what = "no such file" if not path.exists() else (
+            "a folder" if path.is_dir() else "not a regular file (a device, FIFO or socket)")
+        raise DataError(f"{path}: {what}; expected a .csv or .mat data file")
     if units not in ("rad", "deg"):
         raise DataError(f"{path}: units must be 'rad' or 'deg', got '{units}'")
     mapping = dict(mapping or {})

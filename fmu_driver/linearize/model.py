@@ -171,6 +171,8 @@ class LinearModel:
     def from_json(cls, path: str | Path) -> "LinearModel":
         """Read a file written by :meth:`to_json`; bad content raises one-line :class:`DataError`."""
         path = Path(path)
+        if path.exists() and not path.is_file() and not path.is_dir():  # /dev/zero: read until memory ends
+            raise DataError(f"{path}: cannot read a linear model: not a regular file (a device, FIFO or socket)")
         try:
             doc = json.loads(path.read_text())
         except (OSError, ValueError) as err:

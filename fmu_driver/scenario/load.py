@@ -9,7 +9,9 @@ among one task's keys are the task's own (:meth:`fmu_driver.tasks.TaskKind.check
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -76,6 +78,7 @@ def load(path: str | Path) -> Scenario:
         that is unknown, missing, of the wrong type or out of range.
     """
     p = Path(path)
+    check_text_file(p)
     try:
         doc = tomllib.loads(p.read_text(encoding="utf-8"))
     except UnicodeDecodeError as err:
@@ -90,6 +93,34 @@ def load(path: str | Path) -> Scenario:
     except RecursionError:  # tomllib parses nested arrays and inline tables recursively
         raise ScenarioError(p, "", "not valid TOML: arrays or inline tables nested too deeply") from None
     return from_dict(doc, p)
+
+
+#: Largest scenario or sweep file read [bytes]: the bundled ones are a few kB; a grid of 10^6
+#: values is about 20 MB of TOML
+MAX_FILE_BYTES = 64 * 1024**2
+
+
+def check_text_file(p: Path) -> None:
+    """Refuse, before reading it, a scenario or sweep file that is not a regular file (a device such
+    as ``/dev/zero`` would be read until memory runs out, a FIFO blocks) or is larger than
+    :data:`MAX_FILE_BYTES`; a missing file or a folder is left to the reader's own message.
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the file.
+    """
+    try:
+        st = os.stat(p)
+    except OSError:
+        return  # the reader names it (no such file, permission denied)
+    if stat.S_ISDIR(st.st_mode):
+        return
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(p, "", "not a regular file (a device, FIFO or socket); expected a TOML file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise ScenarioError(p, "", f"{st.st_size / 1024**2:.0f} MiB, larger than the {MAX_FILE_BYTES // 1024**2} MiB "
+                            "a scenario or sweep file may have; expected a TOML file")
 
 
 def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:

@@ -25,6 +25,10 @@ def read_reference(file: Path, key_file: Path) -> tuple[np.ndarray, np.ndarray, 
     ScenarioError
         ``[run.reference_file]`` of ``key_file``: unreadable, or not two numeric columns.
     """
+    p = Path(file)
+    if p.exists() and not p.is_file() and not p.is_dir():  # /dev/zero: read until memory ends
+        raise ScenarioError(key_file, "run.reference_file", f"{file}: not a regular file (a device, FIFO or socket); "
+                            "expected a CSV with header 'time,<name>'")
     try:
         with open(file, newline="") as fh:
             rows = list(csv.reader(fh))
