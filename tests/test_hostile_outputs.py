@@ -99,3 +99,45 @@ def test_an_output_under_a_file_is_refused_before_any_work(tmp_path, argv):
     option = next(a for a in argv if a.startswith("--") and a not in ("--mapping", "--input", "--outputs"))
     assert r.returncode == 1 and r.stderr.count("\n") == 1, r.stderr
     assert f"error: {option} file/" in r.stderr and "is not a folder" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("phase, maxiter, wait", [("search", 30, 0.0), ("polish", 1, 1.5)])
+def test_ctrl_c_in_a_parallel_fit_is_one_line(tmp_path, phase, maxiter, wait):
+    """SIGINT to the whole process group (what Ctrl-C does) while ``identify --workers 2`` runs the
+    differential evolution (forkserver pool) or the polish (fork pool): only ``interrupted``, no
+    worker's KeyboardInterrupt traceback, no report, no process left."""
+    import time
+
+    m = write_csv(tmp_path / "lab.csv", lab_record(n_periods=2, runs=1), names={"t": "t", "f_t": "ft", "f_d": "fd", "u": "u", "x": "x"})
+    mapping = ",".join(f"{k}={'+'.join(v) if isinstance(v, list) else v}" for k, v in m.items())
+
+    def default_sigint():  # a shell's background job starts with SIGINT ignored: as at a terminal instead
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    p = subprocess.Popen([sys.executable, "-m", "fmu_driver.cli", "identify", "data", "lab.csv", "--mapping", mapping,
+                          "--units", "deg", "--workers", "2", "--maxiter", str(maxiter), "--popsize", "3",
+                          "--out", "r.json"], cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                         text=True, start_new_session=True, preexec_fn=default_sigint)
+    try:
+        seen = []
+        for line in p.stderr:  # the search has started when the first generation is reported
+            seen.append(line)
+            if line.startswith("generation 1:"):
+                break
+        time.sleep(wait)
+        os.killpg(p.pid, signal.SIGINT)
+        rest = p.stderr.read()
+        code = p.wait(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert code == 130, "".join(seen) + rest
+    assert rest.strip().splitlines()[-1:] == ["fmu-driver identify: interrupted"], rest
+    assert "Traceback" not in rest and "KeyboardInterrupt" not in rest and "Process " not in rest, rest
+    assert not (tmp_path / "r.json").exists()
+    for _ in range(100):  # the forkserver and resource tracker end when their pipes close
+        left = subprocess.run(["pgrep", "-s", str(p.pid)], capture_output=True, text=True).stdout.split()
+        if not left:
+            break
+        time.sleep(0.1)
+    assert left == [], left

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -300,7 +301,7 @@ def _handler(args) -> int:
     _check_settings(args)
     # numpy/scipy RuntimeWarnings (overflow in a rejected candidate, ...) are not for the user:
     # bad input is refused by explicit checks, and non-finite fit results are reported as such
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), _interrupts_stop_only_this_process(args.workers):
         warnings.simplefilter("ignore", RuntimeWarning)
         report = runner(args)
     text = json.dumps(report, indent=1, default=float)
@@ -309,6 +310,41 @@ def _handler(args) -> int:
     else:
         print(text)
     return 0
+
+
+@contextlib.contextmanager
+def _interrupts_stop_only_this_process(workers: int | None):
+    """Ctrl-C reaches every process of the terminal's group: the fit's worker processes would each
+    print a KeyboardInterrupt traceback. Here only this process stops (the pools are terminated as it
+    unwinds): its forked workers inherit a handler that ignores the signal in any other process, and
+    the forkserver that scipy's differential evolution forks its workers from is started with SIGINT
+    ignored (an ignored signal stays ignored across exec, and the server's children keep it)."""
+    import os
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    main = os.getpid()
+
+    def handler(signum, frame):
+        if os.getpid() == main:
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        if workers is not None and workers != 1:
+            import multiprocessing.forkserver as forkserver
+
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                forkserver.ensure_running()
+            finally:
+                signal.signal(signal.SIGINT, handler)
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _trials(text: str) -> list[int]:
