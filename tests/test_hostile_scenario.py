@@ -60,6 +60,8 @@ CASES = {
                                          ["s.toml: 2e+06 runs (1000 (run.seed) x 1000 (driver.params.W) x 2 zip "
                                           "rows), above the limit of 1,000,000 runs per sweep file"]),
     "a grid of 2 million runs (validate)": (["validate", "s.toml"], GRID, ["s.toml: 2e+06 runs", "limit"]),
+    "a recorded signal twice": (["run", "s.toml"], _edit("rerun = true", 'rerun = true\nsignals = ["vehicle.theta", "vehicle.theta"]'),
+                                ["s.toml: [output.signals] 'vehicle.theta' given more than once"]),
     "dt = 1e-300": (["validate", "--schema-only", "s.toml"], _edit("dt = 0.01", "dt = 1e-300"),
                     ["[run.duration] too long: 9e+301 steps", "need 6.25e+285 EiB of memory"]),
 }

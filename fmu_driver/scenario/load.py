@@ -185,6 +185,9 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
     run = _check_run(file, doc["run"], driver["dt"])
     output = check_table(file, "output", doc.get("output", {}), SCHEMA["output"])
     _check_output_dir(file, output["dir"])
+    twice = sorted({n for n in output["signals"] if output["signals"].count(n) > 1})
+    if twice:  # the recording would fail at its first write, in the worker
+        raise ScenarioError(file, "output.signals", f"{', '.join(map(repr, twice))} given more than once")
     connections: dict[str, tuple[str, float, float]] = {}
     wiring: dict[str, dict[str, bool]] = {}
     table = dict(doc.get("connections", {}))
