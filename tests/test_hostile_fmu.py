@@ -109,6 +109,11 @@ BROKEN = {
                               "<ModelStructure><Unknown> dependencies '42' names no variable"),
     "a Real start that is no number": (lambda x: x.replace('<Real unit="kg" start="1500"/>', '<Real unit="kg" start="1.5e3 kg"/>'),
                                        "variable 'mass' (Real) has start '1.5e3 kg': not a number"),
+    "a unit factor 0": (lambda x: x.replace('<BaseUnit rad="1" factor="0.017453292519943295"/>', '<BaseUnit rad="1" factor="0"/>'),
+                        "unit 'deg': <BaseUnit name='deg'> has factor 0.0, offset 0.0; expected a finite non-zero factor"),
+    "a unit offset NaN": (lambda x: x.replace('<BaseUnit m="1" s="-1" factor="0.2777777777777778"/>',
+                                              '<BaseUnit m="1" s="-1" factor="0.2777777777777778" offset="NaN"/>'),
+                          "unit 'km/h': <BaseUnit name='km/h'> has factor 0.2777777777777778, offset nan"),
     "an Integer start that is no number": (lambda x: x.replace('<Integer start="1" min="1" max="2"/>', '<Integer start="one"/>'),
                                            "variable 'vehicle_id' (Integer) has start 'one': not a number"),
 }

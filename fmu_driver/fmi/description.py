@@ -249,6 +249,7 @@ def open_description(path: str | Path, require_binary: bool = True) -> Descripti
     except Exception as err:  # fmpy raises plain Exceptions for malformed XML
         raise FmuError(f"{p}: invalid modelDescription.xml: {str(err).splitlines()[0]}") from None
     _check_variables(p, md)
+    _check_units(p, md)
     if md.fmiVersion not in SUPPORTED_VERSIONS:
         raise FmuError(f"{p}: FMI {md.fmiVersion} is not supported (need 2.0 or 3.0)")
     if require_binary:
@@ -305,6 +306,29 @@ def _check_variables(p: Path, md: Any) -> None:
                 except ValueError:
                     raise FmuError(f"{p}: invalid modelDescription.xml: variable {v.name!r} ({v.type}) has start "
                                    f"{v.start!r}: not a number") from None
+
+
+def _check_units(p: Path, md: Any) -> None:
+    """Every ``<BaseUnit>`` and ``<DisplayUnit>`` factor finite and non-zero, every offset finite
+    (``value_SI = factor * value + offset``, FMI 2.0 Sec. 2.2.2, FMI 3.0 Sec. 2.4.3): a factor 0 or
+    NaN would turn every converted connection into zeros or NaN."""
+    import math
+
+    for ud in md.unitDefinitions or ():
+        scales = []
+        b = getattr(ud, "baseUnit", None)
+        if b is not None:
+            scales.append(("BaseUnit", ud.name, b))
+        scales += [("DisplayUnit", du.name, du) for du in getattr(ud, "displayUnits", None) or ()]
+        for tag, name, el in scales:
+            factor = getattr(el, "factor", 1.0)
+            offset = getattr(el, "offset", 0.0)
+            factor = 1.0 if factor is None else factor
+            offset = 0.0 if offset is None else offset
+            if not (math.isfinite(factor) and factor != 0.0 and math.isfinite(offset)):
+                raise FmuError(f"{p}: invalid modelDescription.xml: unit {ud.name!r}: <{tag} name={name!r}> has "
+                               f"factor {factor!r}, offset {offset!r}; expected a finite non-zero factor and a "
+                               "finite offset")
 
 
 def describe_fmu(path: str | Path) -> list[dict[str, str]]:
