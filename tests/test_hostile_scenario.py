@@ -149,3 +149,16 @@ def test_devices_and_fifos_are_refused_before_they_are_read(tmp_path, monkeypatc
         resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
     err = capsys.readouterr().err
     assert code == 1 and err.count("\n") == 1 and words in err, err
+
+
+def test_a_bom_is_dropped_and_utf16_named(tmp_path, monkeypatch, capsys):
+    """Windows editors save UTF-8 with a byte-order mark (read as the file without it) or UTF-16
+    ("Unicode": one line saying so, was "byte 0 is not UTF-8")."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "bom.toml").write_bytes(b"\xef\xbb\xbf" + PITCH.replace("\n", "\r\n").encode())
+    (tmp_path / "u16.toml").write_bytes(PITCH.encode("utf-16"))
+    assert cli.main(["validate", "--schema-only", "bom.toml"]) == 0
+    assert capsys.readouterr().out == "bom.toml: ok (schema)\n"
+    assert cli.main(["validate", "--schema-only", "u16.toml"]) == 1
+    assert capsys.readouterr().err == ("fmu-driver validate: error: u16.toml: UTF-16 text (a Windows 'Unicode' save); "
+                                       "TOML is UTF-8: save it as UTF-8\n")

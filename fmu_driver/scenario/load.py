@@ -80,7 +80,10 @@ def load(path: str | Path) -> Scenario:
     p = Path(path)
     check_text_file(p)
     try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
+        raw = p.read_bytes()
+        if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+            raise ScenarioError(p, "", "UTF-16 text (a Windows 'Unicode' save); TOML is UTF-8: save it as UTF-8")
+        doc = tomllib.loads(raw.decode("utf-8-sig"))  # a UTF-8 byte-order mark (Notepad) is dropped
     except UnicodeDecodeError as err:
         raise ScenarioError(p, "", f"not a text file (byte {err.start} is not UTF-8); expected a "
                             "TOML scenario") from None
