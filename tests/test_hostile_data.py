@@ -36,8 +36,8 @@ def _same(a, b):
 def test_decimal_commas_with_semicolons_or_tabs_read_as_the_plain_file(tmp_path, sep):
     plain, lines = _plain(tmp_path)
     p = tmp_path / "eu.csv"
-    p.write_text("# Versuch 3\n" + "\n".join(ln.replace(",", sep).replace(".", ",") for ln in lines) + "\n")
-    assert "," in p.read_text().splitlines()[3]  # decimal commas were written
+    p.write_text("# Versuch 3\n% MATLAB-style comment\n// and a C-style one\n" + "\n".join(ln.replace(",", sep).replace(".", ",") for ln in lines) + "\n")
+    assert "," in p.read_text().splitlines()[5]  # decimal commas were written
     _same(load_tracking(p, MAPPING, units="deg"), load_tracking(plain, MAPPING, units="deg"))
 
 

@@ -241,8 +241,13 @@ def _is_number(text: str) -> bool:
     return True
 
 
+#: comment-line prefixes of delimited text files: '#', MATLAB/Octave's '%', and '//'
+_COMMENTS = ("#", "%", "//")
+_COMMENTS_B = tuple(c.encode() for c in _COMMENTS)
+
+
 def _read_csv(path: Path) -> dict:
-    """A delimited text file: ``#`` comment lines and blank lines skipped; the separator (comma,
+    """A delimited text file: comment lines (``#``, ``%``, ``//``) and blank lines skipped; the separator (comma,
     semicolon, tab or blanks) read from the first line; a header row of names, or none (then the
     columns are known by their 0-based index only)."""
     try:
@@ -265,15 +270,15 @@ def _read_csv(path: Path) -> dict:
         # header row: read as cp1252; elsewhere (a data row) such a byte is refused
         line = raw[:err.start].count(b"\n")
         lines = raw.split(b"\n")
-        header = next((i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith(b"#")), None)
+        header = next((i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith(_COMMENTS_B)), None)
         try:
-            if not (lines[line].lstrip().startswith(b"#") or line == header):
+            if not (lines[line].lstrip().startswith(_COMMENTS_B) or line == header):
                 raise UnicodeDecodeError("cp1252", raw, err.start, err.end, "in a data row")
             text = raw.decode("cp1252")
         except UnicodeDecodeError:
             raise DataError(f"{path}: not UTF-8 text (byte 0x{raw[err.start]:02x} at offset {err.start}) in line "
                             f"{line + 1}; expected a text CSV") from None
-    lines = [(i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = [(i, ln) for i, ln in enumerate(text.splitlines(), start=1) if ln.strip() and not ln.lstrip().startswith(_COMMENTS)]
     if not lines:
         raise DataError(f"{path}: no data rows (only comments or blank lines); expected a header row and data rows")
     first = lines[0][1]
