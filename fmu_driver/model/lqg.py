@@ -102,9 +102,6 @@ def _reached(vecs: np.ndarray, Mx: np.ndarray, tol: float = 1e-10) -> bool:
     return True
 
 
-_TINY = np.finfo(float).tiny
-
-
 def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
                   tol: float = 1e-13, max_iter: int = 80, settle: bool = False) -> np.ndarray:
     """Stabilising solution of ``X = A'XA - A'XB (R + B'XB)^-1 B'XA + Q`` by structure-preserving doubling.
@@ -127,7 +124,7 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     R : numpy.ndarray
         ``(m, m)`` symmetric positive definite input weight.
     tol : float
-        Relative change of ``H_k`` (1-norm) at which the iteration stops.
+        Change of ``H_k`` (1-norm) relative to ``max(1, |H_k|)`` at which the iteration stops.
     settle : bool
         Also wait for ``A_k`` to vanish (``max |A_k| <= 1e-10``; with ``tol``), or for ``H_k`` to stop
         changing at all.  The change of ``H_k`` is not monotone: along a closed-loop mode close to
@@ -155,7 +152,7 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     # product A_k [W^-1 A_k, W^-1 G_k], no symmetrisation (G_k, H_k stay symmetric to rounding; the
     # result is symmetrised once), and the 1-norm of H_k (for the relative change) is computed only
     # once the change is below a tenth of its upper bound |H_k| + |dH_k|, which stands in before
-    scale = max(np.abs(Hk).sum(axis=0).max(), _TINY)
+    scale = max(1.0, np.abs(Hk).sum(axis=0).max())
     for _ in range(max_iter):
         # one factorisation of W = I + G H for both right-hand sides (A_k and G_k)
         _, _, WAG, info = dgesv(eye + Gk @ Hk, np.hstack([Ak, Gk]))
@@ -168,9 +165,9 @@ def dare_doubling(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         Hk = Hk + dH
         # 1-norms (largest absolute column sum), written out: np.linalg.norm costs as much as a step here
         change = np.abs(dH).sum(axis=0).max()
-        scale += change                              # >= |H_{k+1}|_1
+        scale += change                              # >= max(1, |H_{k+1}|_1)
         if change <= 0.1 * scale:
-            scale = max(np.abs(Hk).sum(axis=0).max(), _TINY)
+            scale = max(1.0, np.abs(Hk).sum(axis=0).max())
         if change <= tol * scale and (not settle or change == 0.0 or np.abs(Ak).max() <= 1e-10):
             return 0.5 * (Hk + Hk.T)
     raise ModelError("the Riccati equation of the design did not converge (doubling algorithm)")
