@@ -60,6 +60,16 @@ SECTIONS: dict[str, str] = {
 _TASKS = tuple(TASKS)
 
 
+#: Upper bound of ``omega_nm`` [rad/s] (our choice: 25 x the top of the 3-40 rad/s the identification
+#: searches, ``identify/fit.BOUNDS``; 1e300 overflowed in the design)
+MAX_OMEGA_NM = 1000.0
+
+
+def _omega_nm(v):
+    """``None`` for ``0 < omega_nm <= MAX_OMEGA_NM``, else the expectation."""
+    return None if 0 < v <= MAX_OMEGA_NM else f"> 0 and <= {MAX_OMEGA_NM:g}"
+
+
 def _seed_range(v):
     """``None`` for a seed in ``[0, 2^53)``, the range of the Philox key (``model/philox.py``)."""
     if v < 0:
@@ -125,7 +135,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
                  non_negative),
         "tau_vi": Key("float", 0.2, "s", f"Visual delay (>= one model step; {_DELAY_BOUND}).", non_negative),
         "tau_ve": Key("float", 0.1, "s", f"Vestibular delay (>= one model step; {_DELAY_BOUND}).", non_negative),
-        "omega_nm": Key("float", 10.0, "rad/s", "Neuromuscular natural frequency, Eq. (4).", positive),
+        "omega_nm": Key("float", 10.0, "rad/s", "Neuromuscular natural frequency, Eq. (4) "
+                        f"(<= {MAX_OMEGA_NM:g} rad/s, our bound: 25 times the identification's 40).", _omega_nm),
         "zeta_nm": Key("float", 0.3, "-", "Neuromuscular damping, Eq. (4).", positive),
     },
     "driver.vehicle": {
