@@ -67,7 +67,9 @@ MAX_OMEGA_NM = 1000.0
 
 def _omega_nm(v):
     """``None`` for ``0 < omega_nm <= MAX_OMEGA_NM``, else the expectation."""
-    return None if 0 < v <= MAX_OMEGA_NM else f"> 0 and <= {MAX_OMEGA_NM:g}"
+    if not v > 0:
+        return "> 0"
+    return None if v <= MAX_OMEGA_NM else f"<= {MAX_OMEGA_NM:g}"
 
 
 def _seed_range(v):

@@ -63,7 +63,7 @@ CASES = {
     "a recorded signal twice": (["run", "s.toml"], _edit("rerun = true", 'rerun = true\nsignals = ["vehicle.theta", "vehicle.theta"]'),
                                 ["s.toml: [output.signals] 'vehicle.theta' given more than once"]),
     "omega_nm = 1e300 (overflowed in the design)": (["validate", "s.toml"], _edit("omega_nm = 3.24", "omega_nm = 1e300"),
-                                                    ["[driver.params.omega_nm] out of range: expected > 0 and <= 1000 rad/s"]),
+                                                    ["[driver.params.omega_nm] out of range: expected <= 1000 rad/s, got 1e+300"]),
     "dt = 1e-300": (["validate", "--schema-only", "s.toml"], _edit("dt = 0.01", "dt = 1e-300"),
                     ["[run.duration] too long: 9e+301 steps", "need 6.25e+285 EiB of memory"]),
 }
