@@ -151,7 +151,7 @@ def _main(argv: list[str]) -> int:
                   f"know: rerun with {TRACEBACK_ENV}=1 for the traceback and report it)", file=sys.stderr)
             return INTERNAL_ERROR
     seen = []
-    for w in caught:
+    for w in (caught if code == 0 else ()):  # a failed command's one error line stands alone
         text = f"note: {w.category.__name__}: {str(w.message).splitlines()[0] if str(w.message) else ''}"
         if text not in seen:
             seen.append(text)

@@ -164,3 +164,26 @@ def test_a_bom_is_dropped_and_utf16_named(tmp_path, monkeypatch, capsys):
     assert cli.main(["validate", "--schema-only", "u16.toml"]) == 1
     assert capsys.readouterr().err == ("fmu-driver validate: error: u16.toml: UTF-16 text (a Windows 'Unicode' save); "
                                        "TOML is UTF-8: save it as UTF-8\n")
+
+
+def test_a_failed_command_prints_its_error_line_without_notes(monkeypatch, capsys):
+    """A run that fails (exit 1 returned, e.g. a NaN at t = 0.25 s after an overflow) prints its one
+    error line; the RuntimeWarnings on the way are notes only when the command succeeds."""
+    import sys
+    import warnings
+
+    def func(args):
+        warnings.warn("overflow encountered in multiply", RuntimeWarning)
+        print("fmu-driver run: error: driver: output 'delta_sw' is nan at t=0.25 s", file=sys.stderr)
+        return 1
+
+    real = cli.build_parser
+
+    def parser(only=None):
+        p = real("scenarios")
+        p._subparsers._group_actions[0].add_parser("run").set_defaults(func=func)
+        return p
+
+    monkeypatch.setattr(cli, "build_parser", parser)
+    assert cli.main(["run"]) == 1
+    assert capsys.readouterr().err == "fmu-driver run: error: driver: output 'delta_sw' is nan at t=0.25 s\n"
