@@ -382,3 +382,25 @@ def test_a_run_shorter_than_two_chunks_is_one_chunk(tmp_path):
     info.metadata.update(duration=32 * DT, step=DT)
     record(tmp_path / "run.rrd", [7, 1, 13, 11], info=info)
     assert [b.num_rows for b in entity_chunks(tmp_path / "run.rrd", "/vehicle/psi", static=False)] == [21, 11]
+
+
+def test_fmu_variable_names_with_blanks_backslashes_and_brackets_read_back_as_named(tmp_path, capfd):
+    """rerun's own parse of such paths warned on every run and dropped backslashes (``q\\z`` and ``qz``
+    became one entity); the sink escapes every part and reads back under the signal names."""
+    names = ["/vehicle/q\\z", "/vehicle/qz", "/vehicle/a b", "/vehicle/car.body.r[2]", "/vehicle/ü x", "/vehicle/der(x)"]
+    signals = [Signal(n, "m", "hostile name") for n in names]
+    n = 30
+    step = np.arange(n, dtype=np.int64)
+    values = np.random.default_rng(3).standard_normal((n, len(names)))
+    path = tmp_path / "run.rrd"
+    sink = RerunSink(path)
+    sink.open(RunInfo(title="foreign names"), signals)
+    sink.write(step, step * DT, values)
+    sink.close("ok")
+    back = read_scalar_series(path)
+    assert sorted(back) == sorted(names)
+    for j, name in enumerate(names):
+        np.testing.assert_array_equal(back[name].values, values[:, j])
+    queries = blueprint_views(path)["forcing and response"][2]
+    assert "+ /vehicle/q\\\\z" in queries and "+ /vehicle/a\\ b" in queries and len(queries) == len(names)
+    assert "WARN" not in capfd.readouterr().err

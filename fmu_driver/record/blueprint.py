@@ -30,7 +30,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from .layout import (GROUPS, SIDE, TOP, TOP_TRAJECTORY, RecordLayout, View, group_of,  # noqa: F401
-                     percept_channel)
+                     percept_channel, rerun_path)
 from .sink import Signal
 
 #: An (x_min, x_max, y_min, y_max) rectangle in a 2-D view's coordinates.
@@ -272,10 +272,10 @@ def plot_view(view: View, duration: float | None = None,
     rerun.blueprint.TimeSeriesView
     """
     styles = styles or {}
-    overrides = {s.path: _series_style(s.name, s.color) for s in view.series
+    overrides = {rerun_path(s.path): _series_style(s.name, s.color) for s in view.series
                  if styles.get(s.path) != (s.name, s.color)}
     return rrb.TimeSeriesView(
-        origin="/", contents=[f"+ {s.path}" for s in view.series], name=view.title,
+        origin="/", contents=[f"+ {rerun_path(s.path)}" for s in view.series], name=view.title,
         overrides=overrides or None, axis_x=_time_axis(duration) if duration else None,
         axis_y=rrb.ScalarAxis(range=y_range or view.y_range) if (y_range or view.y_range) else None,
         plot_legend=rrb.PlotLegend(rrb.Corner2D.LeftTop))
@@ -308,7 +308,7 @@ def _spatial(name: str, origin: str, growing: str, bounds: Bounds | None) -> rrb
 
 
 def _series_view(name: str, paths: list[str]) -> rrb.TimeSeriesView:
-    return rrb.TimeSeriesView(origin="/", contents=[f"+ {p}" for p in paths], name=name)
+    return rrb.TimeSeriesView(origin="/", contents=[f"+ {rerun_path(p)}" for p in paths], name=name)
 
 
 def _tabs(name: str, views: dict[str, list[str]]) -> rrb.Container:

@@ -17,14 +17,20 @@ the pose) and the blueprint (groups and percept channels); ``docs/recording.md``
   (estimate minus truth) are recorded at ``/derived/<key>``;
 - with a task layout, the signals none of its plots draws are recorded together, one
   multi-instance ``Scalars`` entity per parent path (``/driver/percept/sensed`` holds every
-  sensed channel, one instance each): :func:`entity_plan`.
+  sensed channel, one instance each): :func:`entity_plan`;
+- rerun's entity path of a signal path is :func:`rerun_path` (every part escaped: FMU variable
+  names hold blanks, brackets, backslashes); the signal path itself travels in each entity's
+  static ``signals`` component, so a recording reads back under the names it was made with.
 """
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
+
+import rerun as rr
 
 from .sink import Signal
 from ..tasks.panels import GREY
@@ -186,9 +192,19 @@ def percept_channel(path: str) -> str:
     return path
 
 
+@functools.lru_cache(maxsize=4096)
+def rerun_path(path: str) -> str:
+    """rerun's entity path for the signal (or parent) ``path``: each ``/``-separated part escaped
+    (``rerun.escape_entity_path_part``). rerun parses an unescaped blank or backslash with a
+    warning per run and drops the backslash (``q\\z`` became ``qz``, so two signals could merge);
+    an ordinary path (``/vehicle/car.body.r[2]``) is the entity rerun showed before."""
+    return "/" + "/".join(rr.escape_entity_path_part(part) for part in path.strip("/").split("/"))
+
+
 @dataclass(frozen=True)
 class Entity:
-    """One recorded ``Scalars`` entity: ``path`` and the signals it holds (their indices).
+    """One recorded ``Scalars`` entity: ``path`` (rerun's, :func:`rerun_path`) and the signals it
+    holds (their indices).
 
     ``bundle``: several signals as the instances of one entity (instance ``j`` is signal
     ``index[j]``); otherwise one signal, the entity being the signal's own path.
@@ -225,7 +241,7 @@ def entity_plan(signals: Sequence[Signal], drawn: set[str] | None) -> list[Entit
         In the order of the signals' first appearance.
     """
     if drawn is None:
-        return [Entity(s.path, (i,)) for i, s in enumerate(signals)]
+        return [Entity(rerun_path(s.path), (i,)) for i, s in enumerate(signals)]
     own = {s.path for s in signals}
     groups: dict[str, list[int]] = {}
     for i, s in enumerate(signals):
@@ -235,9 +251,9 @@ def entity_plan(signals: Sequence[Signal], drawn: set[str] | None) -> list[Entit
     plan = []
     for key, index in groups.items():
         if len(index) == 1:
-            plan.append(Entity(signals[index[0]].path, (index[0],)))
+            plan.append(Entity(rerun_path(signals[index[0]].path), (index[0],)))
         else:
-            plan.append(Entity(key, tuple(index), bundle=True))
+            plan.append(Entity(rerun_path(key), tuple(index), bundle=True))
     return plan
 
 

@@ -378,8 +378,9 @@ def _static_batch(signals: Sequence[Signal], plan: Sequence[Entity],
     Per entity, one value per instance (its signals, :func:`fmu_driver.record.layout.entity_plan`):
     the legend names (``SeriesLines:names``; a drawn signal's name and colour in the task layout,
     ``styles``, else :func:`series_name`, or for a bundle the last part of the path and the unit)
-    and, as ``rr.AnyValues`` logs them, ``unit``, ``description``, ``group`` and ``truth`` (strings,
-    ``""`` when there is none); a bundle also ``signals``, the signal path of each instance. Every
+    and, as ``rr.AnyValues`` logs them, ``unit``, ``description``, ``group``, ``truth`` (strings,
+    ``""`` when there is none) and ``signals``, the signal path of each instance (the entity path
+    is its escaped form, :func:`fmu_driver.record.layout.rerun_path`). Every
     column is a one-row list array over one flat Arrow array (no per-value conversion).
     """
     styles = styles or {}
@@ -393,8 +394,7 @@ def _static_batch(signals: Sequence[Signal], plan: Sequence[Entity],
         columns = [("SeriesLines:names", [n for n, _ in legend]), ("unit", [s.unit for s in members]),
                    ("description", [s.description for s in members]), ("group", [group_of(s) for s in members]),
                    ("truth", [s.truth for s in members])]
-        if e.bundle:
-            columns.append(("signals", [s.path for s in members]))
+        columns.append(("signals", [s.path for s in members]))  # the names it reads back under
         for component, strings in columns:
             meta = {"rerun:kind": "data", "rerun:entity_path": e.path, "rerun:component": component,
                     **names.get(component, {})}
@@ -510,8 +510,8 @@ class RecordedSeries:
 def read_scalar_series(path: str | os.PathLike[str]) -> dict[str, RecordedSeries]:
     """Every signal recorded as ``Scalars`` in a ``.rrd`` file, sorted by step (via ``rerun.chunk.RrdReader``).
 
-    Keyed by signal path: the instances of a bundled entity (:func:`fmu_driver.record.layout.entity_plan`)
-    are named by its static ``signals`` component.
+    Keyed by signal path, as recorded in each entity's static ``signals`` component (the instances of a
+    bundled entity, :func:`fmu_driver.record.layout.entity_plan`; an entity's path is the escaped one).
     """
     from rerun.chunk import RrdReader
 
