@@ -297,18 +297,13 @@ def check_writable(path: str | os.PathLike[str], option: str, *, create: bool = 
     if p.is_dir():
         raise OutputError(f"{option} {path}: is a folder; expected a file name")
     probe = temp_name(folder / f"probe-{p.name}")
+    err = write_probe(probe)
     try:
-        with open(probe, "wb") as fh:
-            fh.write(b"\0")
-            fh.flush()
-            os.fsync(fh.fileno())
-    except OSError as err:
-        raise OutputError(f"{option} {path}: cannot write into {folder} ({os_error_text(err)})") from None
-    finally:
-        try:
-            probe.unlink()
-        except OSError:
-            pass
+        probe.unlink()
+    except OSError:
+        pass
+    if err is not None:
+        raise OutputError(f"{option} {path}: cannot write into {folder} ({os_error_text(err)})")
 
 
 def remove_run_files(folder: str | os.PathLike[str]) -> None:
