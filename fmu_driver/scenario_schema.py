@@ -13,6 +13,7 @@ from typing import Any
 
 from .errors import ScenarioError, did_you_mean
 from .limits import MAX_DELAY_CELLS, MAX_DELAY_S
+from .model.params import LIMITS as PARAM_LIMITS, limit_violation
 from .schema_key import REQUIRED, Key, non_negative, positive  # noqa: F401 (re-exported)
 from .tasks import TASKS
 
@@ -60,16 +61,14 @@ SECTIONS: dict[str, str] = {
 _TASKS = tuple(TASKS)
 
 
-#: Upper bound of ``omega_nm`` [rad/s] (our choice: 25 x the top of the 3-40 rad/s the identification
-#: searches, ``identify/fit.BOUNDS``; 1e300 overflowed in the design)
-MAX_OMEGA_NM = 1000.0
+#: Upper bound of ``omega_nm`` [rad/s] (``model.params.LIMITS``: 25 x the top of the 3-40 rad/s the
+#: identification searches, ``identify/fit.BOUNDS``; 1e300 overflowed in the design)
+MAX_OMEGA_NM = PARAM_LIMITS["omega_nm"][1]
 
 
-def _omega_nm(v):
-    """``None`` for ``0 < omega_nm <= MAX_OMEGA_NM``, else the expectation."""
-    if not v > 0:
-        return "> 0"
-    return None if v <= MAX_OMEGA_NM else f"<= {MAX_OMEGA_NM:g}"
+def _param(name):
+    """The check of ``[driver.params] name``: within ``model.params.LIMITS`` (the reasons are there)."""
+    return lambda v: limit_violation(name, v)
 
 
 def _seed_range(v):
@@ -80,6 +79,9 @@ def _seed_range(v):
 #: The delays' bounds as the meaning texts state them (:mod:`fmu_driver.limits`, checked before any build).
 _DELAY_BOUND = (f"at most {MAX_DELAY_S:g} s, and at most {MAX_DELAY_CELLS} cells of ``driver.dt``: "
                 f"``docs/recording.md``, Limits")
+#: The noise intensities' bound as the meaning texts state it (``model.params.LIMITS``).
+_NOISE_BOUND = (f" (<= {PARAM_LIMITS['V_e'][1]:.0e}, our bound: 1000 times the identification's top, "
+                "``fmu_driver/model/params.py``)")
 #: Top-level names: the ``title`` key and the sections.
 TOP_LEVEL = ("title", "vehicle", "fmus", "driver", "task", "speed", "connections", "run", "output")
 REQUIRED_SECTIONS = ("vehicle", "driver", "run")
@@ -127,19 +129,22 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "plant": Key("table", {}, "", "See ``[driver.plant]``."),
     },
     "driver.params": {
-        "q_delta": Key("float", 1.0, "-", "Weight on the squared control in the cost, Eq. (1).", positive),
-        "V_e": Key("float", 1e-3, "rad sqrt(s) | m sqrt(s)", "Visual noise intensity.", non_negative),
-        "V_omega": Key("float", 1e-3, "rad/s sqrt(s)", "Semicircular-canal noise intensity.", non_negative),
-        "V_x": Key("float", 1e-3, "rad sqrt(s)", "Visual noise on the output (pilot, ``[task] display = \"pursuit\"`` only).",
-                   non_negative),
-        "V_a": Key("float", 1e-2, "m/s^2 sqrt(s)", "Otolith noise intensity (driving).", non_negative),
-        "W": Key("float", 1e-3, "rad sqrt(s)", "Motor (process) noise intensity on the control.",
-                 non_negative),
+        "q_delta": Key("float", 1.0, "-", "Weight on the squared control in the cost, Eq. (1) "
+                       "(1e-13 to 1e9: 10^6 beyond the identification's 1e-7..1e3 on each side).", _param("q_delta")),
+        "V_e": Key("float", 1e-3, "rad sqrt(s) | m sqrt(s)", f"Visual noise intensity{_NOISE_BOUND}.", _param("V_e")),
+        "V_omega": Key("float", 1e-3, "rad/s sqrt(s)", f"Semicircular-canal noise intensity{_NOISE_BOUND}.",
+                       _param("V_omega")),
+        "V_x": Key("float", 1e-3, "rad sqrt(s)", "Visual noise on the output (pilot, ``[task] display = \"pursuit\"`` "
+                   f"only){_NOISE_BOUND}.", _param("V_x")),
+        "V_a": Key("float", 1e-2, "m/s^2 sqrt(s)", f"Otolith noise intensity (driving){_NOISE_BOUND}.", _param("V_a")),
+        "W": Key("float", 1e-3, "rad sqrt(s)", f"Motor (process) noise intensity on the control{_NOISE_BOUND}.",
+                 _param("W")),
         "tau_vi": Key("float", 0.2, "s", f"Visual delay (>= one model step; {_DELAY_BOUND}).", non_negative),
         "tau_ve": Key("float", 0.1, "s", f"Vestibular delay (>= one model step; {_DELAY_BOUND}).", non_negative),
         "omega_nm": Key("float", 10.0, "rad/s", "Neuromuscular natural frequency, Eq. (4) "
-                        f"(<= {MAX_OMEGA_NM:g} rad/s, our bound: 25 times the identification's 40).", _omega_nm),
-        "zeta_nm": Key("float", 0.3, "-", "Neuromuscular damping, Eq. (4).", positive),
+                        f"(<= {MAX_OMEGA_NM:g} rad/s, our bound: 25 times the identification's 40).", _param("omega_nm")),
+        "zeta_nm": Key("float", 0.3, "-", "Neuromuscular damping, Eq. (4) (<= 50, our bound: 25 times the "
+                       "identification's 2).", _param("zeta_nm")),
     },
     "driver.vehicle": {
         "m": Key("float", 1573.0, "kg", "Mass.", positive),
