@@ -88,8 +88,16 @@ class ShapedNoise:
         self.intensity, self.dt = float(intensity), float(dt)
         self._seed = philox.check_seed(seed)
         self._key = philox.key(self._seed)
-        numd, dend, _ = scipy.signal.cont2discrete((num_a, den_a), self.dt, method="zoh")
-        self._b, self._a = np.asarray(numd, float).ravel(), np.asarray(dend, float).ravel()
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                numd, dend, _ = scipy.signal.cont2discrete((num_a, den_a), self.dt, method="zoh")
+            self._b, self._a = np.asarray(numd, float).ravel(), np.asarray(dend, float).ravel()
+            ok = np.all(np.isfinite(self._b)) and np.all(np.isfinite(self._a))
+        except (ValueError, np.linalg.LinAlgError):
+            ok = False
+        if not ok:  # e.g. a pole at -1/tau with tau = 1e-300: exp(A dt) leaves the floating-point range
+            raise ModelError(f"shaped noise: H(s) = {num_a.tolist()} / {den_a.tolist()} cannot be sampled at "
+                             f"dt = {self.dt:g} s (its poles {np.roots(den_a).tolist()} leave the floating-point range)")
         self._sigma = self.intensity / math.sqrt(self.dt)
         self._block = int(block)
         self.reset()

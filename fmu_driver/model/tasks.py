@@ -475,15 +475,33 @@ class PilotTask(Task):
         Raises
         ------
         ModelError
-            As :class:`PilotTask` (e.g. a negative RMS gives a negative intensity).
+            As :class:`PilotTask` (e.g. a negative RMS gives a negative intensity); for an ``Hc``
+            that is zero, has non-finite coefficients, or whose ``Hf^2 / Hc`` leaves the
+            floating-point range (e.g. a gain of 1e308).
         """
         Hc = _tf(Hc)
+        num, den = np.asarray(Hc.num[0][0], float), np.asarray(Hc.den[0][0], float)
+        if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+            raise ModelError(f"the controlled element Hc(s) has coefficients that are not finite: num {num.tolist()}, "
+                             f"den {den.tolist()}")
+        if not np.any(num):
+            raise ModelError("the controlled element Hc(s) is zero (a zero gain or numerator): the pilot's "
+                             "input has no effect, and the disturbance shaping Hf^2 / Hc is undefined")
         Hf = control.tf([0.1, 1.0], [0.8, 1.0])
         ft = strictly_proper(Hf * Hf, omega_c)
-        fd = strictly_proper(control.minreal(Hf * Hf / Hc, verbose=False), omega_c)
-        W_t = target_rms / h2_norm(ft) if target_rms else 0.0
-        W_d = disturbance_rms_at_output / h2_norm(control.minreal(fd * Hc, verbose=False)) \
-            if disturbance_rms_at_output else 0.0
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                fd = strictly_proper(control.minreal(Hf * Hf / Hc, verbose=False), omega_c)
+                W_t = target_rms / h2_norm(ft) if target_rms else 0.0
+                W_d = disturbance_rms_at_output / h2_norm(control.minreal(fd * Hc, verbose=False)) \
+                    if disturbance_rms_at_output else 0.0
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
+            raise ModelError(f"the controlled element Hc(s) = ({' '.join(f'{c:g}' for c in num)}) / "
+                             f"({' '.join(f'{c:g}' for c in den)}) is out of numerical range for the Delft "
+                             f"forcing design (Hf^2 / Hc: {err})") from None
+        if not (np.isfinite(W_t) and np.isfinite(W_d)):
+            raise ModelError("the controlled element Hc(s) is out of numerical range for the Delft forcing design "
+                             f"(forcing intensities W_t = {W_t:g}, W_d = {W_d:g})")
         return cls(Hc, ft, fd, W_t, W_d, motion=motion, omega_c=omega_c, display=display, rate=rate)
 
 

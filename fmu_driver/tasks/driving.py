@@ -138,6 +138,18 @@ class DrivingInterface:
         return out
 
 
+#: Upper bound of ``[task] x_start`` [m] (ours: 1000 km, ten hours at 100 km/h; float64 positions
+#: still resolve 1e-10 m there; 1e300 made the path's geometry NaN at t = 0.25 s)
+MAX_X_START = 1e6
+
+
+def _x_start(v):
+    """``None`` for ``0 <= x_start <= MAX_X_START``, else the expectation."""
+    if not v >= 0:
+        return ">= 0"
+    return None if v <= MAX_X_START else f"<= {MAX_X_START:g}"
+
+
 class DrivingKind:
     """The ``[driver] task = "driving"`` entry of :data:`fmu_driver.tasks.TASKS`."""
 
@@ -152,8 +164,8 @@ class DrivingKind:
                              "widths.", positive),
         "vehicle_length": Key("float", 4.7, "m", "Driving: vehicle length for the top view and the "
                               "lane check.", positive),
-        "x_start": Key("float", 50.0, "m", "Driving, ISO 3888-1: x of the entry of section 1.",
-                       non_negative),
+        "x_start": Key("float", 50.0, "m", "Driving, ISO 3888-1: x of the entry of section 1 "
+                       f"(<= {MAX_X_START:g} m, our bound: 1000 km, 10 hours at 100 km/h).", _x_start),
         "preview_time": Key("float", 1.0, "s", "Driving: preview horizon (points every model step).",
                             non_negative),
         "steering": Key("str", "", "", "Driving: what the vehicle's steering input (fed by the driver's "
@@ -169,7 +181,8 @@ class DrivingKind:
         "crosswind_intensity": Key("float", 300.0, "N sqrt(s)", "Driving: white-noise intensity W_d "
                                    "of the gusts (also the driver's disturbance model).", non_negative),
         "crosswind_tau": Key("float", 0.5, "s", "Driving: time constant of the gust filter "
-                             "1/(tau s + 1).", positive),
+                             "1/(tau s + 1) (>= ``run.step``, at which the gusts are sampled: a faster "
+                             "filter is not resolved by it).", positive),
     }
     sections: dict[str, Any] = {}
     defaults_doc = ("driving: `driver.x/y/psi/r/a_y = vehicle.x/y/psi/r/a_y`, `vehicle.delta_sw = driver.delta_sw`,",
@@ -210,6 +223,13 @@ class DrivingKind:
             except FmuDriverError as err:
                 raise ScenarioError(ctx.file, "driver.internal_model", str(err)) from None
         tau = t["crosswind_tau"]
+        if not tau >= ctx.h:
+            # the gusts are sampled at the step h (zero-order hold of 1/(tau s + 1), forcing/noise.py):
+            # a filter faster than h is not resolved by it, and near tau = 1e-300 exp(-h/tau) and
+            # 1/tau leave the floating-point range (was a LinAlgError there)
+            raise ScenarioError(ctx.file, "task.crosswind_tau",
+                                f"out of range: expected >= the communication step run.step = {ctx.h:g} s (a gust "
+                                f"filter faster than the step is not resolved by it), got {tau:g} s")
         W_d = t["crosswind_intensity"] if gusts else 1.0
         model = DrivingTask(vehicle, speed=speed, preview_time=t["preview_time"],
                             fd_shaping=((1.0,), (tau, 1.0)), W_d=W_d)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..cosim.protocol import Variable
-from ..errors import FmuDriverError, ScenarioError
+from ..errors import FmuDriverError, ModelError, ScenarioError
 from ..schema_key import REQUIRED, Key, non_negative, positive
 from .panels import BLUE, BROWN, GREEN, GREY, ORANGE, PURPLE, RED, Line, Plot, Tab, TaskLayout
 from .protocol import BuildContext, Column, TaskBuild
@@ -195,9 +195,13 @@ class PilotKind:
             Hc = PilotTask.zaal2009a(motion=motion).Hc
         # the driver's forcing model (Delft shaping) has the RMS of the forcing actually applied;
         # a forcing that is off (scale 0 or "none") gives W = 0
-        model = PilotTask.delft(Hc, ft.rms() if ft is not None else 0.0,
-                                multisine_rms(fd.A, fd.frequencies, Hc) if fd is not None else 0.0,
-                                motion=motion, display=ctx.task["display"])
+        try:
+            model = PilotTask.delft(Hc, ft.rms() if ft is not None else 0.0,
+                                    multisine_rms(fd.A, fd.frequencies, Hc) if fd is not None else 0.0,
+                                    motion=motion, display=ctx.task["display"])
+        except (ModelError, ValueError, ArithmeticError, np.linalg.LinAlgError) as err:
+            key, how = _plant_source(ctx)
+            raise ScenarioError(ctx.file, key, f"{how}{err}") from None
         forcing = ForcingComponent("task", {
             "f_t": TimeSource(ft.value) if ft is not None else ZeroSource(),
             "f_d": TimeSource(fd.value) if fd is not None else ZeroSource()}, ctx.h,
@@ -231,6 +235,20 @@ def _forcing(ctx: BuildContext):
             except FmuDriverError as err:
                 raise ScenarioError(ctx.file, f"task.{which}_multisine", str(err)) from None
     return out["target"], out["disturbance"]
+
+
+def _plant_source(ctx: BuildContext) -> tuple[str, str]:
+    """The key the driver's ``Hc(s)`` came from and how, for an error about it."""
+    if ctx.driver["internal_model"] != "explicit":
+        return "driver.internal_model", f"the {ctx.driver['internal_model']} model of the vehicle (u to theta): "
+    if ctx.driver["plant"]:
+        return "driver.plant", "num / den: "
+    given = [k for k in ("K", "z", "a1", "a0") if k in ctx.vehicle_start]
+    if given:
+        values = ", ".join(f"{k} = {ctx.vehicle_start[k]!r}" for k in given)
+        return f"vehicle.start.{given[0]}" if len(given) == 1 else "vehicle.start", \
+            f"{values} in Ha(s) = K (s + z) / (s (s^2 + a1 s + a0)): "
+    return "vehicle.fmu", "the vehicle's parameters K, z, a1, a0 in Ha(s) = K (s + z) / (s (s^2 + a1 s + a0)): "
 
 
 def _plant(ctx: BuildContext):
