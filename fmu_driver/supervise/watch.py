@@ -288,10 +288,23 @@ def call_supervised(func, *args, what: str, timeout: float | None = None, **kwar
     if "done" in box:
         return box["done"]
     if "error" in box:
-        raise RunAborted(f"{what}: {box['error']}", end.exit_code or 1)
+        raise RunAborted(_join(what, box["error"]), end.exit_code or 1)
     if end.kind == "signal":
         raise RunAborted(f"{what}: interrupted ({end.detail})", end.exit_code)
     if end.kind == "hung":
         raise RunAborted(f"{what}: hung ({end.detail})", 1)
     how = f"crashed ({end.detail})" if end.kind == "crashed" else f"exited ({end.detail})"
     raise RunAborted(f"{what}: {how}", 1)
+
+
+def _join(what: str, error: str) -> str:
+    """``"<what>: <error>"`` without saying the file twice: an error line that begins with the file
+    ``what`` names (its path or file name, e.g. ``"x.fmu: not an FMU"`` for ``"inspect x.fmu"``) is
+    added after ``what`` without it (was ``"inspect x.fmu: x.fmu: not an FMU"``)."""
+    import os
+
+    _, _, subject = what.partition(" ")
+    for name in dict.fromkeys((subject, os.path.basename(subject))):
+        if name and error.startswith(name + ": "):
+            return f"{what}: {error[len(name) + 2:]}"
+    return f"{what}: {error}"
