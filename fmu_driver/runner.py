@@ -405,7 +405,8 @@ def _supervised(sc, outputs: Outputs, options: dict, sup) -> dict:
             elif kind in ("done", "error"):
                 state[kind] = msg[1]
                 state["notes"] = msg[2]
-        except OutputError:
+        except OutputError as err:  # the parent's files failed: stop the worker, report this
+            state["output_error"] = state.get("output_error") or str(err)
             sup.stop()
 
     wall0 = time.perf_counter()
@@ -434,13 +435,22 @@ def _supervised(sc, outputs: Outputs, options: dict, sup) -> dict:
         else:
             code, cause = (0, None) if outcome == "ok" else (1, "output" if outputs.error else "error")
         t_reached = t_now if outcome != "ok" else rows * h
+        if state.get("output_error") and not end.signals:
+            # a sink failed in the parent, which stopped the worker: the run failed on its output
+            # (at open the worker said "interrupted at t=0 s", or "ok" if it ended before the stop)
+            outcome, status, code, cause = "failed", state["output_error"], 1, "output"
+            summary = {**summary, "status": status, "outcome": outcome}
     else:
         summary = {"scenario": str(sc.file), "title": sc.title, "wall_time_s": wall}
         comp, _, call = where.partition(": ")
         at = f" during {call} at t={t_now:.6g} s" if opened and call else (
             " while building the run (loading the FMUs, designing the driver)" if not opened else "")
         who = f"{comp}: " if opened and comp else ""
-        if end.kind == "crashed":
+        if state.get("output_error") and not end.signals and end.kind in ("exited", "finished"):
+            # the worker was stopped because a sink failed in the parent (was "task: exited (status 0)
+            # during setup" for a results file that could not be opened)
+            status, cause = state["output_error"], "output"
+        elif end.kind == "crashed":
             status, cause = f"{who}crashed ({end.detail}){at}", "crashed"
         elif end.kind == "exited":
             status, cause = f"{who}exited ({end.detail}){at}", "exited"
