@@ -84,3 +84,134 @@ def test_the_parameter_bounds_themselves_design_without_notes():
                 assert np.all(np.isfinite(design.L)) and np.all(np.isfinite(design.K)), (name, value)
                 checked += 1
     assert checked == 2 * (2 + 6 + 1 + 1)  # q_delta both ends, six noise tops, omega_nm, zeta_nm
+
+
+# -- 10, 11: the pilot's controlled element, the driving task's gusts and track -----------------------
+
+ISO = (ROOT / "scenarios" / "iso3888_linear.toml").read_text()
+TASK_CASES = {
+    # was "internal error: ValueError: Input 1, output 1 has a zero denominator" (Hf^2 / Hc)
+    "[vehicle.start] K = 0": (["validate", "s.toml"], _edit(PITCH, "[driver]\n", "[vehicle.start]\nK = 0.0\n\n[driver]\n"),
+                              ["s.toml: [vehicle.start.K] K = 0.0 in Ha(s) = K (s + z) / (s (s^2 + a1 s + a0)): "
+                               "the controlled element Hc(s) is zero"]),
+    # was "internal error: LinAlgError: Array must not contain infs or NaNs"
+    "[vehicle.start] K = 1e308": (["validate", "s.toml"], _edit(PITCH, "[driver]\n", "[vehicle.start]\nK = 1e308\n\n[driver]\n"),
+                                  ["s.toml: [vehicle.start.K] K = 1e+308 in Ha(s)", "out of numerical range"]),
+    "[driver.plant] num = [0]": (["validate", "s.toml"],
+                                 _edit(PITCH, "[task]\n", "[driver.plant]\nnum = [0.0]\nden = [1.0, 1.0, 0.0]\n\n[task]\n"),
+                                 ["s.toml: [driver.plant] num / den: the controlled element Hc(s) is zero"]),
+    # was "LinAlgError: Array must not contain infs or NaNs" (forcing/noise.py, the gust filter's sampling)
+    "crosswind_tau = 1e-300": (["run", "s.toml", "--out", "o"], _edit(LANE, "crosswind_tau = 0.5", "crosswind_tau = 1e-300"),
+                               ["s.toml: [task.crosswind_tau] out of range: expected >= the communication step "
+                                "run.step = 0.05 s", "got 1e-300 s"]),
+    # was a NaN at t = 0.25 s
+    "x_start = 1e300": (["run", "s.toml", "--out", "o"], _edit(ISO, "x_start = 50.0", "x_start = 1e300"),
+                        ["s.toml: [task.x_start] out of range: expected <= 1e+06 m, got 1e+300"]),
+}
+
+
+@pytest.mark.parametrize("name", list(TASK_CASES))
+def test_task_inputs_out_of_range_are_one_line_and_write_nothing(tmp_path, monkeypatch, capsys, name):
+    argv, text, words = TASK_CASES[name]
+    (tmp_path / "s.toml").write_text(text)
+    monkeypatch.chdir(tmp_path)
+    line = _one_line(capsys, cli.main(argv), argv)
+    for w in words:
+        assert w in line, (w, line)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def test_the_largest_x_start_and_the_smallest_crosswind_tau_still_run(tmp_path, monkeypatch, capsys):
+    """At the bounds themselves the runs are finite (x_start = 1e6 m: the lane change is never
+    reached, the path is straight; crosswind_tau = the step)."""
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    for name, text in (("x.toml", _edit(ISO, "x_start = 50.0", "x_start = 1e6")),
+                       ("c.toml", _edit(LANE, "crosswind_tau = 0.5", "crosswind_tau = 0.05"))):
+        (tmp_path / name).write_text(text)
+        assert cli.main(["run", name, "--duration", "1.0", "--out", name[0], "--no-rerun"]) == 0, capsys.readouterr().err
+        summary = json.loads((tmp_path / name[0] / "summary.json").read_text())
+        assert summary["status"] == "ok", summary
+
+
+def test_a_noise_filter_that_cannot_be_sampled_is_a_model_error():
+    from fmu_driver.errors import ModelError
+    from fmu_driver.forcing import ShapedNoise
+
+    with pytest.raises(ModelError, match=r"shaped noise: H\(s\) = \[1.0\] / \[1e-300, 1.0\] cannot be sampled at dt = 0.05 s"):
+        ShapedNoise([1.0], [1e-300, 1.0], 300.0, 0.05, seed=1)
+    b, a = ShapedNoise([1.0], [0.5, 1.0], 300.0, 0.05, seed=1).discrete  # ZOH: a1 = -exp(-dt/tau)
+    assert a[1] == pytest.approx(-0.9048374180359595, rel=1e-14) and b[1] == pytest.approx(1 - 0.9048374180359595, rel=1e-12)
+
+
+# -- 7: a supervised call's error names the file once ------------------------------------------------
+
+def test_a_supervised_call_names_its_file_once(tmp_path, monkeypatch, capsys):
+    """Was "inspect x.fmu: x.fmu: not an FMU (not a zip archive)"."""
+    from fmu_driver.supervise.watch import _join
+
+    (tmp_path / "x.fmu").write_bytes(b"garbage")
+    monkeypatch.chdir(tmp_path)
+    for argv in (["inspect", "x.fmu"], ["linearize", "x.fmu", "--input", "u", "--outputs", "y"]):
+        line = _one_line(capsys, cli.main(argv), argv)
+        assert line == f"fmu-driver {argv[0]}: error: {argv[0]} x.fmu: not an FMU (not a zip archive)", line
+    # a cached FMU's full path in what, its file name in the error (linearize of a bundled model)
+    assert _join("linearize /c/aircraft_pitch-fmi2-ab.fmu", "aircraft_pitch-fmi2-ab.fmu: no real input 'v'") == \
+        "linearize /c/aircraft_pitch-fmi2-ab.fmu: no real input 'v'"
+    assert _join("inspect x.fmu", "x.fmu.bak: other") == "inspect x.fmu: x.fmu.bak: other"  # not a prefix match
+    assert _join("inspect x.fmu", "timed out") == "inspect x.fmu: timed out"
+
+
+# -- 8: a sink that fails at open in the parent of a supervised run ----------------------------------
+
+def test_a_sink_that_fails_at_open_says_what_failed(tmp_path, monkeypatch, capsys):
+    """The parent stops the worker when its results file cannot be opened; was reported as
+    "task: exited (status 0) during setup" (or "interrupted at t=0 s", or ok with no results file,
+    depending on when the stop arrived)."""
+    import json
+
+    (tmp_path / "s.toml").write_text(_edit(PITCH, "analysis_window = 81.92", "analysis_window = 0.0"))
+    (tmp_path / "o" / "results.parquet.partial").mkdir(parents=True)  # the earlier run's file cannot be removed
+    (tmp_path / "o" / "results.parquet.partial" / "x").write_text("")
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", "s.toml", "--duration", "0.5", "--out", "o", "--no-rerun"]
+    for _ in range(2):
+        line = _one_line(capsys, cli.main(argv), argv)
+        assert line == ("fmu-driver run: error: o/results.parquet.partial: cannot remove the earlier run's file "
+                        "(Is a directory)"), line
+        s = json.loads((tmp_path / "o" / "summary.json").read_text())
+        assert (s["outcome"], s["cause"], s["exit_code"], s["outputs"]["results"]) == ("failed", "output", 1, None), s
+        assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["results.parquet.partial", "summary.json"]
+
+
+# -- 13: an unusable FMU_DRIVER_CACHE ---------------------------------------------------------------
+
+@pytest.mark.parametrize("make, why", [
+    (lambda p: p.write_text("") or p, "File exists: it or a folder above it is a file"),
+    (lambda p: p.write_text("") or p / "sub", "Not a directory: it or a folder above it is a file"),
+])
+def test_an_unusable_fmu_cache_names_the_variable(tmp_path, monkeypatch, capsys, make, why):
+    """Was "error: /path: File exists" without saying it is the FMU cache."""
+    cache = make(tmp_path / "cache")
+    monkeypatch.setenv("FMU_DRIVER_CACHE", str(cache))
+    (tmp_path / "s.toml").write_text(PITCH)
+    monkeypatch.chdir(tmp_path)
+    argv = ["validate", "s.toml"]
+    line = _one_line(capsys, cli.main(argv), argv)
+    assert line == (f"fmu-driver validate: error: FMU_DRIVER_CACHE={cache}: cannot build FMUs there ({why}); "
+                    "set FMU_DRIVER_CACHE to a writable folder"), line
+
+
+@pytest.mark.skipif(hasattr(__import__("os"), "geteuid") and __import__("os").geteuid() == 0,
+                    reason="root writes into a read-only folder")
+def test_a_read_only_fmu_cache_names_the_variable(tmp_path, monkeypatch, capsys):
+    cache = tmp_path / "ro"
+    cache.mkdir()
+    cache.chmod(0o555)
+    monkeypatch.setenv("FMU_DRIVER_CACHE", str(cache))
+    (tmp_path / "s.toml").write_text(PITCH)
+    monkeypatch.chdir(tmp_path)
+    argv = ["validate", "s.toml"]
+    line = _one_line(capsys, cli.main(argv), argv)
+    assert f"FMU_DRIVER_CACHE={cache}: cannot build FMUs there (Permission denied: not writable)" in line, line

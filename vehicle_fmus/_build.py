@@ -146,9 +146,13 @@ def build_fmu(name: str | Path, fmi_version: str = "2.0") -> Path:
     if target.exists():
         return target
     check_toolchain()
-    target.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp_dir = tempfile.TemporaryDirectory(prefix=f"build-{label}-", dir=target.parent)
+    except OSError as err:
+        raise BuildError(_cache_error(target.parent, err)) from None
     token = "{" + f"{label}-{fmi}-{digest}" + "}"
-    with tempfile.TemporaryDirectory(prefix=f"build-{label}-", dir=target.parent) as tmp:
+    with tmp_dir as tmp:
         tmp = Path(tmp)
         unzipdir, build_dir = tmp / "fmu", tmp / "cmake"
         build_dir.mkdir()
@@ -163,6 +167,24 @@ def build_fmu(name: str | Path, fmi_version: str = "2.0") -> Path:
             raise BuildError(f"building FMU {label!r} (FMI {fmi}) failed: {err}; last output: {tail}") from err
         # The cmake build leaves nothing but the binary in unzipdir/binaries.
         part = tmp / "out.fmu"
-        _zip(unzipdir, part)
-        os.replace(part, target)
+        try:
+            _zip(unzipdir, part)
+            os.replace(part, target)
+        except OSError as err:
+            raise BuildError(_cache_error(target.parent, err)) from None
     return target
+
+
+def _cache_error(folder: Path, err: OSError) -> str:
+    """One line naming the cache folder and where it came from (``FMU_DRIVER_CACHE`` or the
+    default); was ``error: /path: File exists`` for a cache that is a file."""
+    from fmu_driver.outputs import os_error_text
+
+    why = os_error_text(err)
+    if isinstance(err, FileExistsError) or (isinstance(err, NotADirectoryError)):
+        why += ": it or a folder above it is a file"
+    elif isinstance(err, PermissionError):
+        why += ": not writable"
+    env = os.environ.get("FMU_DRIVER_CACHE")
+    where = f"FMU_DRIVER_CACHE={env}" if env else f"the default FMU cache {folder} (FMU_DRIVER_CACHE unset)"
+    return (f"{where}: cannot build FMUs there ({why}); set FMU_DRIVER_CACHE to a writable folder")
