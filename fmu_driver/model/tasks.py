@@ -489,8 +489,8 @@ class PilotTask(Task):
                              "input has no effect, and the disturbance shaping Hf^2 / Hc is undefined")
         Hf = control.tf([0.1, 1.0], [0.8, 1.0])
         ft = strictly_proper(Hf * Hf, omega_c)
-        try:
-            with np.errstate(over="raise", invalid="raise"):
+        try:  # a non-finite result is refused below: no floating-point warning on the way there
+            with np.errstate(over="ignore", invalid="ignore"):
                 fd = strictly_proper(control.minreal(Hf * Hf / Hc, verbose=False), omega_c)
                 W_t = target_rms / h2_norm(ft) if target_rms else 0.0
                 W_d = disturbance_rms_at_output / h2_norm(control.minreal(fd * Hc, verbose=False)) \
@@ -499,7 +499,8 @@ class PilotTask(Task):
             raise ModelError(f"the controlled element Hc(s) = ({' '.join(f'{c:g}' for c in num)}) / "
                              f"({' '.join(f'{c:g}' for c in den)}) is out of numerical range for the Delft "
                              f"forcing design (Hf^2 / Hc: {err})") from None
-        if not (np.isfinite(W_t) and np.isfinite(W_d)):
+        if not (np.isfinite(W_t) and np.isfinite(W_d) and np.all(np.isfinite(fd.num[0][0]))
+                and np.all(np.isfinite(fd.den[0][0]))):
             raise ModelError("the controlled element Hc(s) is out of numerical range for the Delft forcing design "
                              f"(forcing intensities W_t = {W_t:g}, W_d = {W_d:g})")
         return cls(Hc, ft, fd, W_t, W_d, motion=motion, omega_c=omega_c, display=display, rate=rate)
