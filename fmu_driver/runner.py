@@ -64,7 +64,11 @@ class Outputs:
         """Remove the earlier run's files, open the results table and (optionally) the recording."""
         from .record.results import ResultsSink
 
-        remove_run_files(self.out)
+        try:
+            remove_run_files(self.out)
+        except OutputError as err:  # an output failure like any other (cause "output" in the summary)
+            self.error = self.error or str(err)
+            raise
         self.opened = True
         res = ResultsSink(self.out / RESULTS)
         self._guard(RESULTS, lambda: res.open(info, signals), res)

@@ -175,8 +175,8 @@ def test_a_sink_that_fails_at_open_says_what_failed(tmp_path, monkeypatch, capsy
     (tmp_path / "o" / "results.parquet.partial").mkdir(parents=True)  # the earlier run's file cannot be removed
     (tmp_path / "o" / "results.parquet.partial" / "x").write_text("")
     monkeypatch.chdir(tmp_path)
-    argv = ["run", "s.toml", "--duration", "0.5", "--out", "o", "--no-rerun"]
-    for _ in range(2):
+    for argv in (["run", "s.toml", "--duration", "0.5", "--out", "o", "--no-rerun"],) * 2 + (
+            ["run", "s.toml", "--duration", "0.5", "--out", "o", "--no-rerun", "--in-process"],):
         line = _one_line(capsys, cli.main(argv), argv)
         assert line == ("fmu-driver run: error: o/results.parquet.partial: cannot remove the earlier run's file "
                         "(Is a directory)"), line
