@@ -97,6 +97,29 @@ def test_a_bad_sweep_is_one_line_before_anything_runs(tmp_path, body, expected):
     assert not (tmp_path / "sweeps").exists()
 
 
+def test_a_placeholder_other_than_stem_in_the_output_dir_is_refused(tmp_path):
+    msg = one_line_error(tmp_path, 'base = "lane_keeping_crosswind"\n[grid]\n"run.seed" = [1]\n[output]\ndir = "x/{nosuch}"\n')
+    assert "[output.dir] unknown placeholder '{nosuch}'" in msg
+
+
+def test_a_base_that_is_a_sweep_file_is_named(tmp_path):
+    (tmp_path / "inner.toml").write_text('base = "lane_keeping_crosswind"\n[grid]\n"run.seed" = [1]\n')
+    msg = one_line_error(tmp_path, 'base = "inner.toml"\n[grid]\n"run.seed" = [1]\n')
+    assert "[base] 'inner.toml' is a sweep file itself" in msg
+
+
+def test_a_sweep_file_saved_with_a_byte_order_mark_loads(tmp_path):
+    path = tmp_path / "s.sweep.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + b'base = "lane_keeping_crosswind"\n[grid]\n"run.seed" = [1, 2]\n')
+    assert len(expand(load_sweep(path))) == 2
+
+
+def test_too_many_runs_are_refused_by_the_loader_itself(tmp_path):
+    msg = one_line_error(tmp_path, 'base = "lane_keeping_crosswind"\n[grid]\n"run.seed" = ' + str(list(range(1001)))
+                         + '\n"driver.params.tau_vi" = ' + str([0.1] * 1001) + "\n")
+    assert "above the limit" in msg
+
+
 def test_a_missing_base_names_the_key(tmp_path):
     msg = one_line_error(tmp_path, 'base = "lane_keepin"\n[grid]\n"run.seed" = [1]\n')
     assert "[base] 'lane_keepin': no such file" in msg and "did you mean 'lane_keeping_crosswind'" in msg

@@ -33,19 +33,12 @@ def register(subparsers) -> None:
 
 def handler(args) -> int:
     from ..errors import FmuDriverError
-    from ..limits import check_sweep
     from ..sweep import load_sweep, run_sweep
     from ..sweep.results import summary_table
 
     if args.workers is not None and args.workers < 0:
         raise FmuDriverError(f"--workers {args.workers}: expected 0 (one per CPU) or more")
-    from pathlib import Path
-
-    from ..scenario.load import check_text_file
-
-    check_text_file(Path(args.file))  # /dev/zero, a FIFO: refused before anything reads it
-    sw = load_sweep(args.file)
-    check_sweep(sw)  # the number of runs, before any is resolved
+    sw = load_sweep(args.file)  # a device or FIFO refused unread, the number of runs before any is resolved
     if args.plot:  # refused before any run, not after
         from ..sweep.plot import check_plot
 

@@ -30,10 +30,6 @@ def handler(args) -> int:
 
     check_text_file(Path(args.file))  # /dev/zero, a FIFO: refused before anything reads it
     if is_sweep_file(args.file):  # a sweep file: every point checked, the first one built
-        from ..limits import check_sweep
-        from ..sweep import load_sweep
-
-        check_sweep(load_sweep(args.file))  # the number of runs, before any is resolved
         print("\n".join(validate_sweep(args.file, args.schema_only)))
         return 0
     sc = load(args.file)

@@ -78,24 +78,38 @@ def load(path: str | Path) -> Scenario:
         that is unknown, missing, of the wrong type or out of range.
     """
     p = Path(path)
+    return from_dict(read_toml(p, "a TOML scenario"), p)
+
+
+def read_toml(p: Path, what: str = "a TOML file") -> dict[str, Any]:
+    """Parse a scenario or sweep file; every failure is one line naming it (``what`` it should be).
+
+    A device or FIFO is refused before it is read (:func:`check_text_file`); a UTF-8 byte-order mark
+    (Notepad) is dropped, UTF-16 named.
+
+    Raises
+    ------
+    ScenarioError
+        No such file, not a regular file, too large, not UTF-8 text, not TOML.
+    """
     check_text_file(p)
     try:
         raw = p.read_bytes()
         if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
             raise ScenarioError(p, "", "UTF-16 text (a Windows 'Unicode' save); TOML is UTF-8: save it as UTF-8")
-        doc = tomllib.loads(raw.decode("utf-8-sig"))  # a UTF-8 byte-order mark (Notepad) is dropped
+        return tomllib.loads(raw.decode("utf-8-sig"))
     except UnicodeDecodeError as err:
-        raise ScenarioError(p, "", f"not a text file (byte {err.start} is not UTF-8); expected a "
-                            "TOML scenario") from None
+        raise ScenarioError(p, "", f"not a text file (byte {err.start} is not UTF-8); expected {what}") from None
     except FileNotFoundError:
         raise ScenarioError(p, "", "no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(p, "", f"is a folder; expected {what}") from None
     except OSError as err:
         raise ScenarioError(p, "", f"cannot read: {err.strerror}") from None
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(p, "", f"not valid TOML: {err}") from None
     except RecursionError:  # tomllib parses nested arrays and inline tables recursively
         raise ScenarioError(p, "", "not valid TOML: arrays or inline tables nested too deeply") from None
-    return from_dict(doc, p)
 
 
 #: Largest scenario or sweep file read [bytes]: the bundled ones are a few kB; a grid of 10^6
@@ -187,7 +201,7 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<scenario>") -> Scenario:
     TASKS[driver["task"]].check(file, task)
     run = _check_run(file, doc["run"], driver["dt"])
     output = check_table(file, "output", doc.get("output", {}), SCHEMA["output"])
-    _check_output_dir(file, output["dir"])
+    check_output_dir(file, output["dir"])
     twice = sorted({n for n in output["signals"] if output["signals"].count(n) > 1})
     if twice:  # the recording would fail at its first write, in the worker
         raise ScenarioError(file, "output.signals", f"{', '.join(map(repr, twice))} given more than once")
@@ -250,15 +264,15 @@ def _no_nul(file: Path, value: Any, key: str) -> None:
         raise ScenarioError(file, key, f"expected text without NUL characters, got {value!r}")
 
 
-def _check_output_dir(file: Path, folder: str) -> None:
-    """``[output] dir``: a folder path whose only placeholder is ``{stem}``."""
+def check_output_dir(file: Path, folder: str) -> None:
+    """``[output] dir`` (of a scenario or sweep file): a folder path whose only placeholder is ``{stem}``."""
     if not folder.strip():
         raise ScenarioError(file, "output.dir", "expected a folder path, e.g. \"runs/{stem}\", got an empty string")
     rest = folder.replace("{stem}", "")
     if "{" in rest or "}" in rest:
         bad = re.search(r"\{[^}]*\}?|\}", rest).group(0)
         raise ScenarioError(file, "output.dir", f"unknown placeholder {bad!r} in {folder!r}; the only one is "
-                            "{stem} (the scenario file's name without suffix)")
+                            "{stem} (the file's name without suffix)")
 
 
 def _ignore_list(file: Path, value: Any) -> list[str]:

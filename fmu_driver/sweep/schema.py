@@ -12,12 +12,13 @@ the sweep is expanded (:mod:`fmu_driver.sweep.expand`).
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..bundled import names as bundled_names, scenarios_dir
+from ..limits import check_sweep
+from ..scenario.load import check_output_dir, read_toml as read_scenario_toml
 from ..errors import ScenarioError, did_you_mean
 from ..schema_key import REQUIRED, Key, non_negative
 from ..scenario_schema import check_table
@@ -111,24 +112,15 @@ def is_sweep(doc: dict[str, Any]) -> bool:
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; errors are one line naming it.
+    """Parse a TOML file as the scenario loader does (:func:`fmu_driver.scenario.load.read_toml`:
+    a device refused unread, a UTF-8 byte-order mark dropped); errors are one line naming it.
 
     Raises
     ------
     ScenarioError
-        No such file, not text, not TOML.
+        No such file, not a regular file, not text, not TOML.
     """
-    p = Path(path)
-    try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(p, "", "no such file") from None
-    except UnicodeDecodeError as err:
-        raise ScenarioError(p, "", f"not a text file (byte {err.start} is not UTF-8); expected TOML") from None
-    except OSError as err:
-        raise ScenarioError(p, "", f"cannot read: {err.strerror}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(p, "", f"not valid TOML: {err}") from None
+    return read_scenario_toml(Path(path), "TOML")
 
 
 def load_sweep(path: str | Path) -> SweepFile:
@@ -197,13 +189,20 @@ def from_dict(doc: dict[str, Any], file: str | Path = "<sweep>") -> SweepFile:
         raise ScenarioError(file, "", "empty sweep: expected [grid], [zip] or [random] keys "
                             "(\"driver.params.tau_vi\" = [0.1, 0.2], ...)")
     output = check_table(file, "output", doc.get("output", {}), SCHEMA["output"])
+    check_output_dir(file, output["dir"])
     for m in output["metrics"]:
         if m not in METRICS:
             raise ScenarioError(file, "output.metrics", f"unknown metric '{m}'{did_you_mean(m, METRICS)}; "
                                 f"expected some of: {', '.join(METRICS)}")
     run = check_table(file, "run", doc.get("run", {}), SCHEMA["run"])
-    return SweepFile(file, base, read_toml(base), top.get("title", ""), grid, zipped, draws,
-                     rnd["n"] if draws else 1, rnd["seed"], output, run)
+    base_doc = read_toml(base)
+    if is_sweep(base_doc):
+        raise ScenarioError(file, "base", f"{top['base']!r} is a sweep file itself (it has a 'base' key); "
+                            "expected a scenario file")
+    sw = SweepFile(file, base, base_doc, top.get("title", ""), grid, zipped, draws,
+                   rnd["n"] if draws else 1, rnd["seed"], output, run)
+    check_sweep(sw)  # the number of runs, before any is resolved
+    return sw
 
 
 def _base_file(file: Path, base: str) -> Path:
