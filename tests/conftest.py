@@ -65,3 +65,22 @@ def lti_fmus(tmp_path_factory) -> dict[str, Path]:
                               "3.0", units={"pitch": "rad"}),
         "fmi2": build_lti_fmu(tmp, "Plant2", A2, B2, C2, D2, ["u"], ["theta", "q"], "2.0"),
     }
+
+
+@pytest.fixture
+def cli_command(monkeypatch):
+    """``install(name, func)``: the CLI gains a subcommand ``name`` running ``func(args)`` (for the
+    tests of what ``cli.main`` makes of a command's result, warnings and exceptions)."""
+    from fmu_driver import cli
+
+    real = cli.build_parser
+
+    def install(name, func):
+        def parser(only=None):
+            p = real("scenarios")
+            p._subparsers._group_actions[0].add_parser(name).set_defaults(func=func)
+            return p
+
+        monkeypatch.setattr(cli, "build_parser", parser)
+
+    return install

@@ -250,7 +250,7 @@ def test_a_folder_locked_by_another_run_is_refused_at_once(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == []
 
 
-def test_warnings_before_an_error_are_not_printed(capsys, monkeypatch):
+def test_warnings_before_an_error_are_not_printed(capsys, cli_command):
     """numpy/scipy RuntimeWarnings raised on the way to an error: only the error's line is shown."""
     import warnings
 
@@ -262,14 +262,7 @@ def test_warnings_before_an_error_are_not_printed(capsys, monkeypatch):
         warnings.warn("overflow encountered", RuntimeWarning)
         raise DataError("x.csv: variable 'u' is constant: expected a measured response")
 
-    real = cli.build_parser
-
-    def parser(only=None):
-        p = real("scenarios")
-        p._subparsers._group_actions[0].add_parser("identify").set_defaults(func=func)
-        return p
-
-    monkeypatch.setattr(cli, "build_parser", parser)
+    cli_command("identify", func)
     assert cli.main(["identify"]) == 1
     assert capsys.readouterr().err == ("fmu-driver identify: error: x.csv: variable 'u' is constant: "
                                        "expected a measured response\n")

@@ -89,20 +89,13 @@ def test_size_text_keeps_huge_estimates_short():
     assert size_text(3 * 1024**4) == "3.0 TiB" and size_text(10) == "10 B"
 
 
-def test_an_unexpected_exception_is_one_line_naming_where(monkeypatch, capsys):
+def test_an_unexpected_exception_is_one_line_naming_where(monkeypatch, capsys, cli_command):
     """A bug met on the way (not a known bad input) is one line with its type, message and the
     innermost frame of the package, exit 70; FMU_DRIVER_TRACEBACK=1 lets the traceback through."""
     def func(args):
         return {}["missing key"]
 
-    real = cli.build_parser
-
-    def parser(only=None):
-        p = real("scenarios")
-        p._subparsers._group_actions[0].add_parser("inspect").set_defaults(func=func)
-        return p
-
-    monkeypatch.setattr(cli, "build_parser", parser)
+    cli_command("inspect", func)
     monkeypatch.delenv(cli.TRACEBACK_ENV, raising=False)
     assert cli.main(["inspect"]) == cli.INTERNAL_ERROR == 70
     err = capsys.readouterr().err
@@ -166,7 +159,7 @@ def test_a_bom_is_dropped_and_utf16_named(tmp_path, monkeypatch, capsys):
                                        "TOML is UTF-8: save it as UTF-8\n")
 
 
-def test_a_failed_command_prints_its_error_line_without_notes(monkeypatch, capsys):
+def test_a_failed_command_prints_its_error_line_without_notes(capsys, cli_command):
     """A run that fails (exit 1 returned, e.g. a NaN at t = 0.25 s after an overflow) prints its one
     error line; the RuntimeWarnings on the way are notes only when the command succeeds."""
     import sys
@@ -177,13 +170,6 @@ def test_a_failed_command_prints_its_error_line_without_notes(monkeypatch, capsy
         print("fmu-driver run: error: driver: output 'delta_sw' is nan at t=0.25 s", file=sys.stderr)
         return 1
 
-    real = cli.build_parser
-
-    def parser(only=None):
-        p = real("scenarios")
-        p._subparsers._group_actions[0].add_parser("run").set_defaults(func=func)
-        return p
-
-    monkeypatch.setattr(cli, "build_parser", parser)
+    cli_command("run", func)
     assert cli.main(["run"]) == 1
     assert capsys.readouterr().err == "fmu-driver run: error: driver: output 'delta_sw' is nan at t=0.25 s\n"
