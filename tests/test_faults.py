@@ -280,8 +280,11 @@ def test_a_stop_while_the_worker_builds_is_an_interrupted_run(tmp_path, faulty):
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 143, err
-    assert "interrupted (SIGTERM)" in one_line(err)
+    line = one_line(err)
     s = json.loads((out / "summary.json").read_text())
     assert s["outcome"] == "interrupted" and s["cause"] == "signal" and s["exit_code"] == 143
+    # the signal lands while the worker builds (named) or, on a fast machine with the FMU cached,
+    # once it runs (then the line says where the run stopped and what it wrote)
+    assert "interrupted (SIGTERM)" in line or "interrupted at t=" in line, line
     check_outputs(out, s["steps"], "interrupted") if s["steps"] else None
     assert not [q.name for q in out.iterdir() if q.name.endswith((".partial", ".tmp", ".lock"))]
