@@ -147,7 +147,7 @@ def driver_response(ds: DriverDesign, z: np.ndarray, sensed: np.ndarray | None =
     num = -(r @ (ds.A_X @ ds.L) + kA @ ds.L)                            # (nz, nch)
     c = (zinv[:, None] ** np.arange(1, d + 1)) @ markov if d else np.zeros(z.size, complex)
     den = 1.0 + c + zinv ** d * (r @ ds.B_X[:, 0])
-    nm = ds.neuromuscular if ds.neuromuscular is not None else task.plant_blocks(ds.params, ds.dt)[0]
+    nm = (ds.plant_blocks or task.plant_blocks(ds.params, ds.dt))[0]     # the arms' block
     arms = siso_response(nm.A, nm.B, nm.C, nm.D, z)
     return (arms / den)[:, None] * num * delayed
 

@@ -36,7 +36,7 @@ from scipy.linalg.lapack import dgesv
 from ..errors import ModelError
 from .lti import delay_taps, noise_std
 from .params import DriverParams
-from .plant import Assembled, Block, assemble, reassemble
+from .plant import Assembled, assemble, reassemble
 from .tasks import Channel, Task
 
 EXTERNALS = ("delta_hat", "w", "w_t", "w_d")
@@ -68,8 +68,7 @@ class DriverDesign:
     proc_std: np.ndarray          # sampled std of the plant noises (w, w_t, w_d)
     channels: tuple[Channel, ...]  # the task's channels at this step (``task.channels(dt)``)
     preview_distances: np.ndarray | None = None  # read-only copy of ``task.preview_distances(dt)``
-    neuromuscular: Block | None = None  # the arms' block ``nm`` of the internal plant (first of ``task.plant_blocks``)
-    plant_blocks: tuple = field(default=(), repr=False, compare=False)  # ``task.plant_blocks(params, dt)``
+    plant_blocks: tuple = field(default=(), repr=False, compare=False)  # ``task.plant_blocks(params, dt)`` (the arms' ``nm`` first)
     # the two Riccati problems as solved, ``(A, B, Q, R)`` and their solutions (``design(reuse=)``)
     lqr_problem: tuple | None = field(default=None, repr=False, compare=False)
     kalman_problem: tuple | None = field(default=None, repr=False, compare=False)
@@ -447,5 +446,5 @@ def design(task: Task, params: DriverParams, dt: float, predictor: bool = True,
         CP = C_X @ P
         L = np.linalg.solve(CP @ C_X.T + Rn, CP).T
     return DriverDesign(task, params, dt, plant, K, L, P, A_X, B_X, G_X, C_X, d, taps, meas, proc,
-                        channels=channels, preview_distances=previews, neuromuscular=blocks[0], plant_blocks=blocks,
+                        channels=channels, preview_distances=previews, plant_blocks=blocks,
                         lqr_problem=lqr, kalman_problem=kalman, S=S)
