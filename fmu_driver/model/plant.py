@@ -76,10 +76,7 @@ def assemble(blocks: Sequence[Block], externals: Sequence[str]) -> Assembled:
     for b in blocks:
         nb = b.A.shape[0]
         sl = slice(start, start + nb)
-        Cu, Du = out.rows(b.inputs)
-        out.A[sl, :] = b.B @ Cu          # the block's inputs depend only on the blocks before it
-        out.A[sl, sl] += b.A
-        out.B[sl, :] = b.B @ Du
+        Cu, Du = _place_rows(out, b, sl)
         Cy = b.D @ Cu                    # y = C x_block + D u: C placed at the block's own states
         Cy[:, sl] += b.C
         Dy = b.D @ Du
@@ -89,6 +86,16 @@ def assemble(blocks: Sequence[Block], externals: Sequence[str]) -> Assembled:
             out.signals[sig] = (Cy[j], Dy[j])
         start += nb
     return out
+
+
+def _place_rows(out: Assembled, b: Block, sl: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Block ``b``'s rows ``sl`` of ``out.A`` and ``out.B`` (its inputs depend only on the blocks
+    before it); returns its inputs' rows ``(C_u, D_u)``."""
+    Cu, Du = out.rows(b.inputs)
+    out.A[sl, :] = b.B @ Cu
+    out.A[sl, sl] += b.A
+    out.B[sl, :] = b.B @ Du
+    return Cu, Du
 
 
 def reassemble(previous: Assembled, previous_blocks: Sequence[Block], blocks: Sequence[Block],
@@ -121,11 +128,7 @@ def reassemble(previous: Assembled, previous_blocks: Sequence[Block], blocks: Se
     for i, b in enumerate(blocks):
         nb = b.A.shape[0]
         if i in changed:
-            sl = slice(start, start + nb)
-            Cu, Du = out.rows(b.inputs)
-            out.A[sl, :] = b.B @ Cu
-            out.A[sl, sl] += b.A
-            out.B[sl, :] = b.B @ Du
+            _place_rows(out, b, slice(start, start + nb))
         start += nb
     return out
 
