@@ -36,7 +36,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from fmu_driver.record import RerunSink, ResultsSink, RunInfo, Signal
+from fmu_driver.record import RerunSink, ResultsSink, RunInfo, Signal, static_chunks
 from fmu_driver.record.sink import Sink
 
 RunScenario = Callable[[Sequence[Sink]], float]
@@ -95,6 +95,7 @@ def pitch_scenario(path: Path | None = None) -> RunScenario:  # any scenario fil
         return sc.run["duration"]
 
     run.n_steps = int(round(sc.run["duration"] / sc.step))  # type: ignore[attr-defined]
+    run.chunk = sc.output["chunk"]  # type: ignore[attr-defined]  # the CLI's rerun chunk_steps
     run.step = sc.step  # type: ignore[attr-defined]
     run.top_view = sc.driver.get("task") == "driving"  # type: ignore[attr-defined]
     return run
@@ -104,21 +105,29 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 #: ``--all``: the pitch run and every bundled driving scenario (issue 17, point 5)
 ALL = ("pitch_tracking", "lane_keeping_crosswind", "iso3888_linear", "iso3888_nonlinear", "iso3888_low_friction")
 TARGET = 1.3
+#: the rerun file sink with nothing kept from earlier recordings (fmu_driver.record.static_chunks)
+FIRST = "rerun file, first of its structure"
 
 
 def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, repeats: int = 5,
             only_rerun: bool = False) -> list[dict]:
-    """Time ``run_scenario`` without sinks, with the rerun file sink, with the results file, with both
-    (``only_rerun``: the first two)."""
+    """Time ``run_scenario`` without sinks, with the rerun file sink, with it as the first recording of
+    its structure (nothing kept from the runs before, as in a single ``fmu-driver run``), with the
+    results file, with both (``only_rerun``: the first three)."""
+    def first_of_its_structure(d: Path) -> list[Sink]:
+        static_chunks.forget()
+        return [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)]
+
     configs: dict[str, Callable[[Path], list[Sink]]] = {
         "no sink": lambda d: [],
         "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
+        FIRST: first_of_its_structure,
         "rerun file, sync every chunk": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps, sync_every=0)],
         "results file": lambda d: [ResultsSink(d / "results.parquet")],
         "rerun + results": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps), ResultsSink(d / "results.parquet")],
     }
     if only_rerun:
-        configs = {k: configs[k] for k in ("no sink", "rerun file")}
+        configs = {k: configs[k] for k in ("no sink", "rerun file", FIRST)}
     best = {name: np.inf for name in configs}
     best_cpu = {name: np.inf for name in configs}
     sizes: dict[str, dict[str, int]] = {}
@@ -168,7 +177,8 @@ def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=9000)
     p.add_argument("--signals", type=int, default=40)
-    p.add_argument("--chunk-steps", type=int, default=1000)
+    p.add_argument("--chunk-steps", type=int, default=None,
+                   help="rerun chunk_steps (default: a scenario's [output] chunk, as the CLI; 1000 synthetic)")
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--top-view", action="store_true", help="a driving task: pose and trajectory in /top")
     p.add_argument("--synthetic", action="store_true",
@@ -179,13 +189,13 @@ def main(argv: list[str] | None = None) -> None:
                    help=f"issue 17's target: rerun file on vs off for {', '.join(ALL)}, one summary table")
     args = p.parse_args(argv)
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-          f"rerun chunk_steps = {args.chunk_steps}, best of {args.repeats} (configurations interleaved); CPU time "
+          f"rerun chunk_steps = {args.chunk_steps or 'the scenario [output] chunk'}, best of {args.repeats} (configurations interleaved); CPU time "
           f"is the process's, all threads (less disturbed by other processes than wall time)")
     if args.synthetic:
         run = synthetic_scenario(args.steps, args.signals, top_view=args.top_view)
         print(f"# synthetic: {args.steps} steps x {args.signals} signals, dt = 0.01 s, "
               f"top view {'on' if args.top_view else 'off'}; load average {_load()} (1, 5, 15 min)")
-        rows = compare(run, args.steps, args.chunk_steps, args.repeats)
+        rows = compare(run, args.steps, args.chunk_steps or 1000, args.repeats)
         _table(rows)
         rerun = next(r for r in rows if r["config"] == "rerun file")
         print(f"# target <= {TARGET}x: met by any run that itself costs >= "
@@ -196,21 +206,25 @@ def main(argv: list[str] | None = None) -> None:
     for f in files:
         run = pitch_scenario(f)
         load0 = _load()
-        rows = compare(run, run.n_steps, args.chunk_steps, args.repeats, only_rerun=args.all)
-        print(f"\n## {f.stem}: {run.n_steps} steps of {run.step:g} s, top view {'on' if run.top_view else 'off'}; "
+        chunk = args.chunk_steps or run.chunk
+        rows = compare(run, run.n_steps, chunk, args.repeats, only_rerun=args.all)
+        print(f"\n## {f.stem}: {run.n_steps} steps of {run.step:g} s, chunk_steps {chunk}, "
+              f"top view {'on' if run.top_view else 'off'}; "
               f"load average {load0} before, {_load()} after (1, 5, 15 min)")
         _table(rows)
-        base, rerun = rows[0], next(r for r in rows if r["config"] == "rerun file")
-        summary.append((f.stem, run.n_steps, base, rerun, load0))
+        base, rerun, first = rows[0], *(next(r for r in rows if r["config"] == c) for c in ("rerun file", FIRST))
+        summary.append((f.stem, run.n_steps, base, rerun, first, load0))
     print(f"\n## rerun file sink on vs off (issue 17, point 5: <= {TARGET}x)\n")
     print("| scenario | steps | no sink: wall [ms] / CPU [ms] | rerun file: wall ratio | CPU ratio | "
-          "sink cost: wall [ms] / CPU [ms] | files [MB per sim. minute] | load average (1 min) | <= 1.3x |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for name, n, base, rerun, load0 in summary:
+          "sink cost: wall [ms] / CPU [ms] | first of its structure: wall ratio / sink cost [ms] | "
+          "files [MB per sim. minute] | load average (1 min) | <= 1.3x |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, n, base, rerun, first, load0 in summary:
         met = "met" if rerun["ratio"] <= TARGET else "NOT met"
         print(f"| {name} | {n} | {base['wall_s'] * 1e3:.0f} / {base['cpu_s'] * 1e3:.0f} | {rerun['ratio']:.2f} | "
               f"{rerun['cpu_ratio']:.2f} | {(rerun['wall_s'] - base['wall_s']) * 1e3:.0f} / "
-              f"{(rerun['cpu_s'] - base['cpu_s']) * 1e3:.0f} | {rerun['MB_per_sim_min']:.2f} | "
+              f"{(rerun['cpu_s'] - base['cpu_s']) * 1e3:.0f} | {first['ratio']:.2f} / "
+              f"{(first['wall_s'] - base['wall_s']) * 1e3:.0f} | {rerun['MB_per_sim_min']:.2f} | "
               f"{load0.split()[0]} | {met} (wall) |")
 
 

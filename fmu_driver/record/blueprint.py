@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import math
+import uuid
 from collections import defaultdict
 from typing import Mapping, Sequence
 
@@ -126,7 +127,7 @@ def task_blueprint(layout: RecordLayout, *, top_view: bool = False, duration: fl
     rerun.blueprint.Blueprint
     """
     styles = layout.styles()  # recorded as each entity's static SeriesLines by the rerun sink
-    tabs = [_tab(title, views, duration, ranges, styles) for title, views in layout.tabs]
+    tabs = [_tab(title, views, duration, ranges, styles, index=i) for i, (title, views) in enumerate(layout.tabs)]
     signals = rrb.Tabs(*tabs, active_tab=0, name="signals") if tabs else rrb.Vertical(name="signals")
     left: list[rrb.Container | rrb.View] = []
     shares: list[float] = []
@@ -141,17 +142,57 @@ def task_blueprint(layout: RecordLayout, *, top_view: bool = False, duration: fl
     shares.append(2.0 if top_view else 1.0)
     side = rrb.Vertical(*left, row_shares=shares)
     root = rrb.Horizontal(side, signals, column_shares=[2, 3] if top_view else [1, 3])
+    _number(root)
     return rrb.Blueprint(root, rrb.TimePanel(state="collapsed", timeline="sim_time"), collapse_panels=True)
+
+
+def value_axes(layout: RecordLayout, duration: float | None,
+               ranges: Mapping[str, tuple[float, float]] | None) -> list[tuple[str, tuple[float, float]]]:
+    """The value axis of every plot of :func:`task_blueprint` that has one (``y_range`` or the
+    recorded ``ranges``, :func:`data_range`), as (the blueprint entity of the plot's ``ScalarAxis``,
+    range): what ``task_blueprint(..., ranges=ranges)`` logs, for a blueprint built without ranges."""
+    out = []
+    for i, (_, views) in enumerate(layout.tabs):
+        height = plot_height(math.ceil(len(views) / _columns(views, duration)))
+        for k, v in enumerate(views):
+            r = data_range(v, ranges, height)
+            if r is not None:  # rerun's View.blueprint_path() and the TimeSeriesView's axis_y property
+                out.append((f"view/{plot_id(i, k)}/ScalarAxis", r))
+    return out
+
+
+def plot_id(tab: int, plot: int) -> uuid.UUID:
+    """The blueprint id of plot ``plot`` of tab ``tab`` of a task layout (the same in every recording)."""
+    return uuid.uuid5(_IDS, f"plot/{tab}/{plot}")
+
+
+_IDS = uuid.UUID("6f0c2a4e-5a1d-4c57-9a53-3f2e7b1d8c90")  # namespace of the blueprint's fixed ids
+
+
+def _number(node: rrb.Container | rrb.View, where: str = "root") -> None:
+    """Fixed ids for the containers and views under ``node`` by their place in it (rerun draws random
+    ones): a recording's blueprint is the same in every run, and a plot's id is :func:`plot_id`."""
+    if not isinstance(node, rrb.TimeSeriesView) or node.id.version != 5:
+        node.id = uuid.uuid5(_IDS, where)
+    for j, child in enumerate(node.contents if isinstance(node, rrb.Container) else ()):
+        _number(child, f"{where}/{j}")
+
+
+def _columns(views: Sequence[View], duration: float | None) -> int:
+    """Two columns of plots from :data:`GRID_FROM` plots on, for runs of at least :data:`GRID_MIN_DURATION`."""
+    return 2 if len(views) >= GRID_FROM and (duration or 0.0) >= GRID_MIN_DURATION else 1
 
 
 def _tab(title: str, views: Sequence[View], duration: float | None,
          ranges: Mapping[str, tuple[float, float]] | None,
-         styles: Mapping[str, tuple[str, tuple[int, int, int] | None]] | None = None) -> rrb.Container:
-    """A tab's plots: stacked, or in two columns (each plot twice as tall) when there are at least
-    :data:`GRID_FROM` of them and the run is long enough for a half-width time axis."""
-    columns = 2 if len(views) >= GRID_FROM and (duration or 0.0) >= GRID_MIN_DURATION else 1
+         styles: Mapping[str, tuple[str, tuple[int, int, int] | None]] | None = None, *, index: int = 0) -> rrb.Container:
+    """Tab ``index``'s plots: stacked, or in two columns (each plot twice as tall) when there are at
+    least :data:`GRID_FROM` of them and the run is long enough for a half-width time axis."""
+    columns = _columns(views, duration)
     height = plot_height(math.ceil(len(views) / columns))
     plots = [plot_view(v, duration, data_range(v, ranges, height), styles) for v in views]
+    for k, plot in enumerate(plots):
+        plot.id = plot_id(index, k)
     if columns == 1:
         return rrb.Vertical(*plots, name=title)
     return rrb.Grid(*plots, grid_columns=columns, name=title)

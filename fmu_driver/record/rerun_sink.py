@@ -37,12 +37,15 @@ from urllib.parse import urlparse
 import numpy as np
 import pyarrow as pa
 import rerun as rr
+import rerun.blueprint as rrb
+from rerun.chunk import Chunk
 
 from . import top_view
-from .blueprint import default_blueprint, series_name
+from .blueprint import default_blueprint, series_name, value_axes
 from .layout import Entity, entity_plan, group_of
 from .run_text import metadata_markdown
 from .sink import RunInfo, Signal, check_block, check_signals
+from .static_chunks import BlueprintStream, Collector, kept, value_key
 
 APP_ID = "fmu-driver"
 LOG = logging.getLogger("fmu_driver.record")
@@ -108,6 +111,7 @@ class RerunSink:
         self._status = "running"
         self._derived: list[tuple[int, list[int]]] = []
         self._blueprint_args: dict[str, Any] = {}
+        self._blueprint: BlueprintStream | None = None
         self._lo = self._hi = np.zeros(0)
         self._side = 0.0
         self._previous_xy: np.ndarray | None = None
@@ -166,22 +170,26 @@ class RerunSink:
                                     top_bounds=top_bounds, side_bounds=side_bounds)
         self._lo = np.full(len(self._signals), np.inf)
         self._hi = np.full(len(self._signals), -np.inf)
-        # a task layout is sent at close, its value axes fitted to the run (building and sending
-        # one costs ~0.15 s); at open only for a live viewer, which shows the run as it arrives
-        early = info.layout is None or self.viewer_url is not None
         rec.set_sinks(*sinks, default_blueprint=default_blueprint(self._signals, **self._blueprint_args)
-                      if early else None)
+                      if info.layout is None else None)
         if info.title:
             rec.send_recording_name(info.title)
         self._rec = rec
+        self._blueprint = None
+        if info.layout is not None:  # the task's layout now, its value axes fitted to the run at close
+            self._blueprint = BlueprintStream(rec, APP_ID)
+            self._blueprint.send(kept(("layout", info.layout, *self._blueprint_args.values()), self._layout_chunks))
         self._log_meta("running")
+        # static content is built once per process and structure (fmu_driver.record.static_chunks)
         styles = info.layout.styles() if info.layout is not None else {}
-        rec.send_record_batch(_static_batch(self._signals, self._plan, styles), index=None)
+        rec.send_chunks(kept(("signals", tuple(self._signals), tuple(self._plan), tuple(sorted(styles.items()))),
+                             lambda: Chunk.from_record_batch(_static_batch(self._signals, self._plan, styles), index=None)))
         if has_top:
             if "vehicle_size" in info.geometry:
                 self._outline = top_view.vehicle_outline(*(float(v) for v in info.geometry["vehicle_size"]))
-            top_view.log_geometry(rec, info.geometry, self._side, top_bounds, side_bounds)
-            top_view.log_pose_style(rec, self._side)
+            key = ("top", value_key(info.geometry), self._side, top_bounds, side_bounds)
+            rec.send_chunks(kept(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds)))
+        self._flush(wait=False)  # rerun's writer thread encodes the static content while the run steps
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
         """Buffer a block; send a chunk once ``chunk_steps`` rows are buffered."""
@@ -216,7 +224,7 @@ class RerunSink:
             return
         try:
             self._send()
-            self._send_ranged_blueprint()
+            self._send_value_axes()
             self._log_meta(status)
             if self._last is not None and status != "ok":
                 self._log_status_event(status)
@@ -244,6 +252,7 @@ class RerunSink:
 
     def _finalize(self) -> None:
         rec, self._rec = self._rec, None
+        self._blueprint = None
         if rec is not None:
             rec.disconnect()
 
@@ -271,9 +280,11 @@ class RerunSink:
         self._rec.send_record_batch(batch, index=["step", "sim_time"])
         self._last = (int(step[-1]), float(time[-1]))
         now = _time.monotonic()
-        if now - self._synced_at >= self.sync_every:   # otherwise the writer thread catches up
+        if now - self._synced_at >= self.sync_every:
             self._flush(wait=True)
             self._synced_at = now
+        else:  # handed on now: rerun's writer thread encodes it while the run steps on
+            self._flush(wait=False)
 
     def _flush(self, *, wait: bool = True) -> None:
         """Push the sent chunks on to the file (and viewer); ``wait``: until they are written."""
@@ -295,12 +306,28 @@ class RerunSink:
         self._previous_xy = np.array([x[-1], y[-1]])
         return arrays
 
-    def _send_ranged_blueprint(self) -> None:
-        """A task layout again, its value axes fitted to the whole run (see ``blueprint.data_range``)."""
-        if self._rec is None or self._info.layout is None:
+    def _layout_chunks(self) -> list[Chunk]:
+        """The task layout without its fitted value axes, as blueprint chunks."""
+        collector = Collector()
+        default_blueprint(self._signals, **self._blueprint_args)._log_to_stream(collector)
+        return collector.chunks(blueprint_time=0)
+
+    def _top_chunks(self, geometry: dict[str, Any], top_bounds: Any, side_bounds: Any) -> list[Chunk]:
+        """The static top (and side) view: road, cones, scale bars, the per-step entities' styles."""
+        collector = Collector()
+        top_view.log_geometry(collector, geometry, self._side, top_bounds, side_bounds)  # type: ignore[arg-type]
+        top_view.log_pose_style(collector, self._side)  # type: ignore[arg-type]
+        return collector.chunks()
+
+    def _send_value_axes(self) -> None:
+        """The task layout's value axes, fitted to the whole run (``blueprint.value_axes``), into its store."""
+        if self._blueprint is None or self._info.layout is None:
             return
         ranges = {s.path: (float(lo), float(hi)) for s, lo, hi in zip(self._signals, self._lo, self._hi)}
-        self._rec.send_blueprint(default_blueprint(self._signals, ranges=ranges, **self._blueprint_args))
+        collector = Collector()
+        for entity, value_range in value_axes(self._info.layout, self._blueprint_args["duration"], ranges):
+            collector.log(entity, rrb.ScalarAxis(range=value_range))
+        self._blueprint.send(collector.chunks(blueprint_time=1))
 
     def _derive(self, layout: Any) -> None:
         """Append the layout's display-only differences to the signals (computed per chunk)."""
