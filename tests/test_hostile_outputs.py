@@ -101,11 +101,14 @@ def test_an_output_under_a_file_is_refused_before_any_work(tmp_path, argv):
     assert f"error: {option} file/" in r.stderr and "is not a folder" in r.stderr, r.stderr
 
 
-@pytest.mark.parametrize("phase, maxiter, wait", [("search", 30, 0.0), ("polish", 1, 1.5)])
+@pytest.mark.parametrize("phase, maxiter, wait", [("search", 30, 0.0), ("polish", 1, 0.3)])
 def test_ctrl_c_in_a_parallel_fit_is_one_line(tmp_path, phase, maxiter, wait):
     """SIGINT to the whole process group (what Ctrl-C does) while ``identify --workers 2`` runs the
     differential evolution (forkserver pool) or the polish (fork pool): only ``interrupted``, no
-    worker's KeyboardInterrupt traceback, no report, no process left."""
+    worker's KeyboardInterrupt traceback, no report, no process left.
+
+    The polish starts as the one generation is reported and takes 1.2-1.6 s here (AMD EPYC,
+    2 cores): the signal 0.3 s later lands well inside it (1.5 s later raced its end)."""
     import time
 
     m = write_csv(tmp_path / "lab.csv", lab_record(n_periods=2, runs=1), names={"t": "t", "f_t": "ft", "f_d": "fd", "u": "u", "x": "x"})
