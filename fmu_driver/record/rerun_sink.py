@@ -23,6 +23,7 @@ line on the ``fmu_driver.record`` logger; the run and the file sink go on.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import os
@@ -182,13 +183,14 @@ class RerunSink:
         self._log_meta("running")
         # static content is built once per process and structure (fmu_driver.record.static_chunks)
         styles = info.layout.styles() if info.layout is not None else {}
-        rec.send_chunks(kept(("signals", tuple(self._signals), tuple(self._plan), tuple(sorted(styles.items()))),
-                             lambda: Chunk.from_record_batch(_static_batch(self._signals, self._plan, styles), index=None)))
+        static = kept(("signals", tuple(self._signals), tuple(self._plan), tuple(sorted(styles.items()))),
+                      lambda: Chunk.from_record_batch(_static_batch(self._signals, self._plan, styles), index=None))
         if has_top:
             if "vehicle_size" in info.geometry:
                 self._outline = top_view.vehicle_outline(*(float(v) for v in info.geometry["vehicle_size"]))
             key = ("top", value_key(info.geometry), self._side, top_bounds, side_bounds)
-            rec.send_chunks(kept(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds)))
+            static = static + kept(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds))
+        rec.send_chunks(static)
         self._flush(wait=False)  # rerun's writer thread encodes the static content while the run steps
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
@@ -325,8 +327,9 @@ class RerunSink:
             return
         ranges = {s.path: (float(lo), float(hi)) for s, lo, hi in zip(self._signals, self._lo, self._hi)}
         collector = Collector()
+        descriptor, sample = _axis_range()
         for entity, value_range in value_axes(self._info.layout, self._blueprint_args["duration"], ranges):
-            collector.log(entity, rrb.ScalarAxis(range=value_range))
+            collector.add(entity, descriptor, pa.array([value_range], type=sample.type))
         self._blueprint.send(collector.chunks(blueprint_time=1))
 
     def _derive(self, layout: Any) -> None:
@@ -336,7 +339,7 @@ class RerunSink:
             return
         index = {s.path: i for i, s in enumerate(self._signals)}
         extra = layout.derived_signals()
-        check_signals(self._signals + extra)
+        check_signals(self._signals + extra)  # the derived paths are not signals' paths
         for d in layout.derived:
             self._derived.append((index[d.plus], [index[m] for m in d.minus]))
         self._signals += extra
@@ -396,6 +399,15 @@ class RerunSink:
         if len(info.pose) != 3 or missing:
             raise ValueError(f"RunInfo.pose {info.pose!r}: expected 3 signal paths (x, y, heading); not signals: {missing}")
         return tuple(index[p] for p in info.pose)  # type: ignore[return-value]
+
+
+@functools.cache
+def _axis_range() -> tuple[Any, pa.Array]:
+    """The descriptor and Arrow values of ``rrb.ScalarAxis(range=...)``'s range, as rerun converts them
+    (a run's value axes are built with its type, without an archetype per plot)."""
+    (batch,) = [b for b in rrb.ScalarAxis(range=(0.0, 1.0)).as_component_batches()
+                if b.component_descriptor().component == "ScalarAxis:range"]
+    return batch.component_descriptor(), batch.as_arrow_array()
 
 
 def _static_batch(signals: Sequence[Signal], plan: Sequence[Entity],

@@ -16,7 +16,6 @@ structure at open, its value axes, fitted to the run, at close.
 
 from __future__ import annotations
 
-import time
 from collections import OrderedDict
 from typing import Any, Callable, Hashable, Iterable
 
@@ -48,20 +47,24 @@ class Collector:
         for part in (entity, *extra):
             as_batches = getattr(part, "as_component_batches", None)
             for batch in (as_batches() if as_batches is not None else part):
-                descriptor = batch.component_descriptor()
-                self._columns[(str(entity_path), descriptor.component)] = (descriptor, batch.as_arrow_array())
+                self.add(entity_path, batch.component_descriptor(), batch.as_arrow_array())
+
+    def add(self, entity_path: str, descriptor: Any, values: pa.Array) -> None:
+        """One component batch as ``as_component_batches`` gives it (its descriptor and Arrow values)."""
+        self._columns[(str(entity_path), descriptor.component)] = (descriptor, values)
 
     def set_time(self, *args: Any, **kwargs: Any) -> None:
         """Ignored: the time of the chunks is given to :meth:`chunks`."""
 
     def chunks(self, blueprint_time: int | None = None) -> list[Chunk]:
         """The logged entities as chunks: static (``None``), or at ``blueprint_time`` on the
-        ``blueprint`` timeline with the wall-clock ``log_time``, as a blueprint stream logs them."""
+        ``blueprint`` timeline, the one the viewer reads a blueprint on (rerun's blueprint stream
+        adds the wall-clock ``log_time``; without it the file's footer is ~0.5 ms quicker to write)."""
         fields: list[pa.Field] = []
         arrays: list[pa.Array] = []
         if blueprint_time is not None:
-            fields += [pa.field("blueprint", pa.int64()), pa.field("log_time", pa.timestamp("ns"))]
-            arrays += [pa.array([blueprint_time], pa.int64()), pa.array([time.time_ns()], pa.timestamp("ns"))]
+            fields.append(pa.field("blueprint", pa.int64()))
+            arrays.append(pa.array([blueprint_time], pa.int64()))
         for (path, component), (descriptor, values) in self._columns.items():
             meta = {"rerun:kind": "data", "rerun:entity_path": path, "rerun:component": component}
             if descriptor.archetype:
@@ -71,10 +74,10 @@ class Collector:
             list_type = pa.list_(pa.field("item", values.type))
             fields.append(pa.field(f"{path}:{component}", list_type, metadata=meta))
             arrays.append(pa.ListArray.from_arrays(pa.array([0, len(values)], pa.int32()), values, type=list_type))
-        if len(arrays) == (0 if blueprint_time is None else 2):
+        if len(arrays) == (0 if blueprint_time is None else 1):
             return []
         batch = pa.RecordBatch.from_arrays(arrays, schema=pa.schema(fields))
-        index = None if blueprint_time is None else ["blueprint", "log_time"]
+        index = None if blueprint_time is None else ["blueprint"]
         return Chunk.from_record_batch(batch, index=index)
 
 
