@@ -118,16 +118,16 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
         static_chunks.forget()
         return [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)]
 
-    configs: dict[str, Callable[[Path], list[Sink]]] = {
+    configs: dict[str, Callable[[Path], list[Sink]]] = {  # FIRST forgets what is kept: before "rerun file"
         "no sink": lambda d: [],
-        "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
         FIRST: first_of_its_structure,
+        "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
         "rerun file, sync every chunk": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps, sync_every=0)],
         "results file": lambda d: [ResultsSink(d / "results.parquet")],
         "rerun + results": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps), ResultsSink(d / "results.parquet")],
     }
     if only_rerun:
-        configs = {k: configs[k] for k in ("no sink", "rerun file", FIRST)}
+        configs = {k: configs[k] for k in ("no sink", FIRST, "rerun file")}
     best = {name: np.inf for name in configs}
     best_cpu = {name: np.inf for name in configs}
     sizes: dict[str, dict[str, int]] = {}

@@ -404,3 +404,15 @@ def test_fmu_variable_names_with_blanks_backslashes_and_brackets_read_back_as_na
     queries = blueprint_views(path)["forcing and response"][2]
     assert "+ /vehicle/q\\\\z" in queries and "+ /vehicle/a\\ b" in queries and len(queries) == len(names)
     assert "WARN" not in capfd.readouterr().err
+
+
+@pytest.mark.parametrize("path, refused", [("/top", True), ("/top/car", True), ("/meta/x", True),
+                                           ("/topx/a", False), ("/vehicle/top", False), ("/metadata", False)])
+def test_the_sinks_own_roots_are_refused_as_signal_paths(path, refused):
+    from fmu_driver.record.sink import check_signals
+
+    if refused:
+        with pytest.raises(ValueError, match="reserved for the sinks"):
+            check_signals([Signal(path)])
+    else:
+        check_signals([Signal(path)])

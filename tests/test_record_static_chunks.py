@@ -153,5 +153,26 @@ def test_kept_structures_are_bounded():
     static_chunks.kept(("test", static_chunks.MAX_KEPT + 4), lambda: built.append("again") or [])
     assert "again" not in built and len(static_chunks._KEPT) == static_chunks.MAX_KEPT
     static_chunks.kept(("test", 0), lambda: built.append("rebuilt") or [])
-    assert built[-1] == "rebuilt"  # the least recently used went first
+    assert built[-1] == "rebuilt"  # the one built first went first
     static_chunks.forget()
+
+
+def test_an_unhashable_structure_is_recorded_without_keeping(tmp_path):
+    """A layout with lists in it (a caller's own RecordLayout) cannot be a key: built every time."""
+    import dataclasses
+
+    from fmu_driver.record import RunInfo, Signal
+
+    sc = load(ROOT / "scenarios" / "pitch_tracking.toml")
+    layout = build(sc, progress=False).info.layout
+    tabs = [(title, list(views)) for title, views in layout.tabs]  # lists: unhashable
+    odd = dataclasses.replace(layout, tabs=tabs)
+    assert not static_chunks.hashable(odd)
+    signals = [Signal(p) for p in sorted({s.path for _, vs in layout.tabs for v in vs for s in v.series})
+               if not p.startswith("/derived/")]
+    for k in range(2):
+        sink = RerunSink(tmp_path / f"{k}.rrd")
+        sink.open(RunInfo(title="odd", layout=odd, metadata={"duration": 0.02, "step": 0.01}), signals)
+        sink.write(np.arange(2), np.arange(2) * 0.01, np.ones((2, len(signals))))
+        sink.close()
+        assert set(read_scalar_series(tmp_path / f"{k}.rrd")) >= {s.path for s in signals}

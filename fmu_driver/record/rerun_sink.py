@@ -44,9 +44,9 @@ from rerun.chunk import Chunk
 from . import top_view
 from .blueprint import default_blueprint, series_name, value_axes
 from .layout import Entity, entity_plan, group_of
-from .run_text import metadata_markdown
+from .run_text import document_body, metadata_markdown
 from .sink import RunInfo, Signal, check_block, check_signals
-from .static_chunks import BlueprintStream, Collector, kept, value_key
+from .static_chunks import BlueprintStream, Collector, hashable, kept, value_key
 
 APP_ID = "fmu-driver"
 LOG = logging.getLogger("fmu_driver.record")
@@ -113,6 +113,7 @@ class RerunSink:
         self._derived: list[tuple[int, list[int]]] = []
         self._blueprint_args: dict[str, Any] = {}
         self._blueprint: BlueprintStream | None = None
+        self._meta_body: str | None = None
         self._lo = self._hi = np.zeros(0)
         self._side = 0.0
         self._previous_xy: np.ndarray | None = None
@@ -136,16 +137,17 @@ class RerunSink:
 
     def open(self, info: RunInfo, signals: Sequence[Signal]) -> None:
         """Attach the sinks, save the blueprint, log the static metadata, names, units and geometry."""
-        check_signals(signals)
         self._n_in = len(signals)
-        self._signals, self._info = list(signals), info
+        self._info = info
+        key = (tuple(signals), info.layout)
+        structure = _structure if hashable(key) else _structure.__wrapped__  # kept only under a hashable key
+        all_signals, derived, plan, self._schema = structure(*key)
+        self._signals, self._derived, self._plan = list(all_signals), list(derived), list(plan)
         self._pose_idx = self._pose_indices(info)
-        self._derive(info.layout)
-        self._plan = entity_plan(self._signals, info.layout.paths if info.layout is not None else None)
-        self._schema = _scalar_schema(self._signals, self._plan)
         self._buf, self._buffered, self._previous_xy, self._last = [], 0, None, None
         self._sent, self._expected = 0, _expected_steps(info)
         self._closed, self._flushing, self._summary, self._status = False, True, None, "running"
+        self._meta_body = None
         self._synced_at = _time.monotonic()  # the first wait a sync_every after open, not at the first chunk
 
         rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
@@ -332,23 +334,13 @@ class RerunSink:
             collector.add(entity, descriptor, pa.array([value_range], type=sample.type))
         self._blueprint.send(collector.chunks(blueprint_time=1))
 
-    def _derive(self, layout: Any) -> None:
-        """Append the layout's display-only differences to the signals (computed per chunk)."""
-        self._derived = []
-        if layout is None or not layout.derived:
-            return
-        index = {s.path: i for i, s in enumerate(self._signals)}
-        extra = layout.derived_signals()
-        check_signals(self._signals + extra)  # the derived paths are not signals' paths
-        for d in layout.derived:
-            self._derived.append((index[d.plus], [index[m] for m in d.minus]))
-        self._signals += extra
-
     # -- static content ----------------------------------------------------------------
 
     def _log_meta(self, status: str) -> None:
         assert self._rec is not None
-        text = metadata_markdown(self._info, self._signals, status, self._summary)
+        if self._meta_body is None:
+            self._meta_body = document_body(self._info, self._signals)
+        text = metadata_markdown(self._info, self._signals, status, self._summary, self._meta_body)
         self._rec.log("/meta", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
 
     def _log_status_event(self, status: str) -> None:
@@ -399,6 +391,25 @@ class RerunSink:
         if len(info.pose) != 3 or missing:
             raise ValueError(f"RunInfo.pose {info.pose!r}: expected 3 signal paths (x, y, heading); not signals: {missing}")
         return tuple(index[p] for p in info.pose)  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=32)
+def _structure(signals: tuple[Signal, ...], layout: Any) -> tuple[
+        tuple[Signal, ...], tuple[tuple[int, list[int]], ...], tuple[Entity, ...], pa.Schema]:
+    """What a recording of ``signals`` with task ``layout`` records, checked (made once per structure):
+    the signals with the layout's display-only differences appended, each difference as (index of
+    its plus term, indices of its minus terms; computed per chunk), the entity plan
+    (:func:`fmu_driver.record.layout.entity_plan`) and the scalar chunks' schema."""
+    check_signals(signals)
+    derived: list[tuple[int, list[int]]] = []
+    if layout is not None and layout.derived:
+        index = {s.path: i for i, s in enumerate(signals)}
+        extra = tuple(layout.derived_signals())
+        check_signals(signals + extra)  # the derived paths are not signals' paths
+        derived = [(index[d.plus], [index[m] for m in d.minus]) for d in layout.derived]
+        signals += extra
+    plan = tuple(entity_plan(signals, layout.paths if layout is not None else None))
+    return signals, tuple(derived), plan, _scalar_schema(signals, plan)
 
 
 @functools.cache

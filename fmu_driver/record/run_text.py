@@ -31,7 +31,7 @@ _HEADER_KEYS = ("scenario", "title")
 
 
 def metadata_markdown(info: RunInfo, signals: Sequence[Signal], status: str,
-                      summary: Mapping[str, Any] | None = None) -> str:
+                      summary: Mapping[str, Any] | None = None, body: str | None = None) -> str:
     """The ``/meta`` document (see the module doc).
 
     Parameters
@@ -44,6 +44,9 @@ def metadata_markdown(info: RunInfo, signals: Sequence[Signal], status: str,
         ``"running"``, ``"ok"`` or the one-line reason the run stopped.
     summary
         The run summary (:func:`fmu_driver.scenario.summarize`), once known.
+    body
+        :func:`document_body` of ``info`` and ``signals`` when already made (the part that does
+        not change during a run).
 
     Returns
     -------
@@ -53,6 +56,12 @@ def metadata_markdown(info: RunInfo, signals: Sequence[Signal], status: str,
     lines += [f"- **status:** {status}", f"- **scenario file:** `{info.scenario_file or '-'}`", ""]
     if summary:
         lines += summary_lines(summary)
+    return "\n".join(lines) + "\n" + (document_body(info, signals) if body is None else body)
+
+
+def document_body(info: RunInfo, signals: Sequence[Signal]) -> str:
+    """The settings, parameters, versions and signal table of the ``/meta`` document."""
+    lines: list[str] = []
     versions = dict(software_versions())
     settings: dict[str, Any] = {}
     tables: list[str] = []

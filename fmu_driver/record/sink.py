@@ -86,7 +86,7 @@ def check_signals(signals: Sequence[Signal]) -> None:
         p = s.path
         if not p.startswith("/") or p.endswith("/") or "//" in p or p in ("/", "/step", "/time"):
             raise ValueError(f"signal path {p!r}: expected an absolute entity path like '/vehicle/theta'")
-        if any(p == r or p.startswith(r + "/") for r in RESERVED_ROOTS):
+        if "/" + p.split("/", 2)[1] in RESERVED_ROOTS:  # a reserved root or under one
             raise ValueError(f"signal path {p!r}: {', '.join(RESERVED_ROOTS)} are reserved for the sinks")
         if p in seen:
             raise ValueError(f"signal path {p!r}: given twice")

@@ -25,7 +25,7 @@ import rerun as rr
 import rerun_bindings as bindings
 from rerun.chunk import Chunk
 
-#: Kept structures (each a few hundred chunks at most); the least recently used goes first.
+#: Kept structures (each a few hundred chunks at most).
 MAX_KEPT = 32
 _KEPT: OrderedDict[Hashable, list[Chunk]] = OrderedDict()
 
@@ -82,16 +82,25 @@ class Collector:
 
 
 def kept(key: Hashable, build: Callable[[], list[Chunk]]) -> list[Chunk]:
-    """The chunks kept under ``key``, built by ``build()`` the first time (at most :data:`MAX_KEPT` keys)."""
+    """The chunks kept under ``key``, built by ``build()`` the first time (at most :data:`MAX_KEPT`
+    keys; the one built longest ago goes first). A ``key`` that cannot be hashed keeps nothing."""
+    if not hashable(key):
+        return build()
     chunks = _KEPT.get(key)
     if chunks is None:
-        chunks = build()
-        _KEPT[key] = chunks
+        chunks = _KEPT[key] = build()
         if len(_KEPT) > MAX_KEPT:
             _KEPT.popitem(last=False)
-    else:
-        _KEPT.move_to_end(key)
     return chunks
+
+
+def hashable(value: Any) -> bool:
+    """``value`` can be a key (a layout or geometry given with lists or arrays in it cannot)."""
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
 
 
 def forget() -> None:
