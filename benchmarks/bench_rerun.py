@@ -13,6 +13,13 @@ by seeded white noise, stepped one step at a time in numpy (dt = 0.01 s), handed
 the master does. To measure a real scenario, pass another callable to :func:`compare`
 (e.g. the 90 s pitch-tracking scenario through the master).
 
+A scenario's rerun sink uses the scenario's ``[output] chunk`` as its ``chunk_steps``, as the
+CLI does (``--chunk-steps`` overrides it). The static part of a recording (the blueprint's
+structure, the signals' descriptions, the road) is built once per process and structure and
+sent again by later recordings (``fmu_driver.record.static_chunks``): "rerun file" is such a
+later recording, "rerun file, first of its structure" one with nothing kept (a single
+``fmu-driver run``), timed just before it in each round.
+
 Reported, each configuration the best of ``--repeats`` runs, interleaved in one process after
 one untimed warm-up run (imports, FMU builds):
 wall time and the process's CPU time (all threads; less disturbed by other processes on a
@@ -37,6 +44,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from fmu_driver.record import RerunSink, ResultsSink, RunInfo, Signal, static_chunks
+from fmu_driver.record.rerun_sink import APP_ID
 from fmu_driver.record.sink import Sink
 
 RunScenario = Callable[[Sequence[Sink]], float]
@@ -107,6 +115,50 @@ ALL = ("pitch_tracking", "lane_keeping_crosswind", "iso3888_linear", "iso3888_no
 TARGET = 1.3
 #: the rerun file sink with nothing kept from earlier recordings (fmu_driver.record.static_chunks)
 FIRST = "rerun file, first of its structure"
+#: rerun's own work for the same recording, its chunks already built (:func:`rerun_floor`)
+FLOOR = "rerun's own share (chunks pre-built)"
+
+
+def rerun_floor(path: Path, run_s: float, repeats: int = 5) -> float:
+    """rerun's own share of a recording: the recording at ``path`` written again from its chunks,
+    read back and so already built, as the sink sends them, best of ``repeats`` [s].
+
+    Opens a stream on a new file, sends the blueprint's structure and the static chunks and hands
+    them on; waits ``run_s`` (the run, not timed: rerun's writer thread encodes meanwhile); sends the
+    scalar chunks and the blueprint's value axes, flushes and finalises (the file's footer).
+    What the sink does beyond this is its own Python.
+    """
+    import uuid
+
+    import rerun as rr
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    data = reader.stream(store=reader.recordings()[0]).to_chunks()
+    blueprint = reader.stream(store=reader.blueprints()[0]).to_chunks()
+    axes = [c for c in blueprint if c.entity_path.endswith("/ScalarAxis")]
+    structure = [c for c in blueprint if not c.entity_path.endswith("/ScalarAxis")]
+    static, temporal = [c for c in data if c.is_static], [c for c in data if not c.is_static]
+    best = np.inf
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeats):
+            t0 = time.perf_counter()
+            rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+            rec.set_sinks(rr.FileSink(Path(tmp) / f"{k}.rrd"))
+            store = static_chunks.BlueprintStream(rec, APP_ID)
+            store.send(structure)
+            rec.send_chunks(static)
+            rec.flush(timeout_sec=0.0)
+            t1 = time.perf_counter()
+            time.sleep(run_s)
+            t2 = time.perf_counter()
+            rec.send_chunks(temporal)
+            rec.flush(timeout_sec=0.0)
+            store.send(axes)
+            rec.flush(timeout_sec=2.0)
+            rec.disconnect()
+            best = min(best, (t1 - t0) + (time.perf_counter() - t2))
+    return best
 
 
 def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, repeats: int = 5,
@@ -145,6 +197,7 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
                 best[name] = min(best[name], time.perf_counter() - t0)
                 best_cpu[name] = min(best_cpu[name], time.process_time() - c0)
                 sizes[name] = {p.name: p.stat().st_size for p in out.iterdir()}
+        floor = rerun_floor(Path(tmp) / "warm-up" / "run.rrd", best["no sink"], repeats)
     base = best["no sink"]
     rows = []
     for name in configs:
@@ -158,6 +211,8 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
             "overhead_us_per_step": (best[name] - base) / n_steps * 1e6,
             "MB_per_sim_min": size / 1e6 / (sim_s / 60.0),
         })
+    rows.append({"config": FLOOR, "wall_s": base + floor, "ratio": (base + floor) / base, "cpu_s": np.nan,
+                 "cpu_ratio": np.nan, "overhead_us_per_step": floor / n_steps * 1e6, "MB_per_sim_min": np.nan})
     return rows
 
 
@@ -212,19 +267,20 @@ def main(argv: list[str] | None = None) -> None:
               f"top view {'on' if run.top_view else 'off'}; "
               f"load average {load0} before, {_load()} after (1, 5, 15 min)")
         _table(rows)
-        base, rerun, first = rows[0], *(next(r for r in rows if r["config"] == c) for c in ("rerun file", FIRST))
-        summary.append((f.stem, run.n_steps, base, rerun, first, load0))
+        base, rerun, first, floor = rows[0], *(next(r for r in rows if r["config"] == c) for c in ("rerun file", FIRST, FLOOR))
+        summary.append((f.stem, run.n_steps, base, rerun, first, floor, load0))
     print(f"\n## rerun file sink on vs off (issue 17, point 5: <= {TARGET}x)\n")
     print("| scenario | steps | no sink: wall [ms] / CPU [ms] | rerun file: wall ratio | CPU ratio | "
           "sink cost: wall [ms] / CPU [ms] | first of its structure: wall ratio / sink cost [ms] | "
-          "files [MB per sim. minute] | load average (1 min) | <= 1.3x |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for name, n, base, rerun, first, load0 in summary:
+          "rerun's own share: ratio / [ms] | files [MB per sim. minute] | load average (1 min) | <= 1.3x |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for name, n, base, rerun, first, floor, load0 in summary:
         met = "met" if rerun["ratio"] <= TARGET else "NOT met"
         print(f"| {name} | {n} | {base['wall_s'] * 1e3:.0f} / {base['cpu_s'] * 1e3:.0f} | {rerun['ratio']:.2f} | "
               f"{rerun['cpu_ratio']:.2f} | {(rerun['wall_s'] - base['wall_s']) * 1e3:.0f} / "
               f"{(rerun['cpu_s'] - base['cpu_s']) * 1e3:.0f} | {first['ratio']:.2f} / "
-              f"{(first['wall_s'] - base['wall_s']) * 1e3:.0f} | {rerun['MB_per_sim_min']:.2f} | "
+              f"{(first['wall_s'] - base['wall_s']) * 1e3:.0f} | {floor['ratio']:.2f} / "
+              f"{(floor['wall_s'] - base['wall_s']) * 1e3:.0f} | {rerun['MB_per_sim_min']:.2f} | "
               f"{load0.split()[0]} | {met} (wall) |")
 
 

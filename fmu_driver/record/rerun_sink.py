@@ -51,6 +51,10 @@ from .static_chunks import BlueprintStream, Collector, hashable, kept, value_key
 APP_ID = "fmu-driver"
 LOG = logging.getLogger("fmu_driver.record")
 DEFAULT_VEHICLE_SIZE = (4.5, 1.8)  # m, length x width: display only, when the scenario gives none
+#: rerun's batcher hands what was sent on to the file (and viewer) every FLUSH_TICK seconds, in its
+#: own thread (its default, 200 ms, left a short run's static content to be encoded at close;
+#: flushing from here cost the run's thread ~0.5 ms a call; benchmarks/bench_rerun.py)
+FLUSH_TICK = 0.01
 
 
 class RerunSink:
@@ -140,9 +144,14 @@ class RerunSink:
         self._n_in = len(signals)
         self._info = info
         key = (tuple(signals), info.layout)
-        structure = _structure if hashable(key) else _structure.__wrapped__  # kept only under a hashable key
-        all_signals, derived, plan, self._schema = structure(*key)
-        self._signals, self._derived, self._plan = list(all_signals), list(derived), list(plan)
+        try:
+            structure = _structure(*key)
+        except TypeError:  # a key that cannot be hashed (a caller's layout with lists): nothing kept
+            if hashable(key):
+                raise
+            structure = _structure.__wrapped__(*key, keep=False)
+        self._signals, self._derived, self._plan = list(structure.signals), list(structure.derived), list(structure.plan)
+        self._schema = structure.schema
         self._pose_idx = self._pose_indices(info)
         self._buf, self._buffered, self._previous_xy, self._last = [], 0, None, None
         self._sent, self._expected = 0, _expected_steps(info)
@@ -150,7 +159,8 @@ class RerunSink:
         self._meta_body = None
         self._synced_at = _time.monotonic()  # the first wait a sync_every after open, not at the first chunk
 
-        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4(),
+                                 batcher_config=rr.ChunkBatcherConfig(flush_tick=FLUSH_TICK))
         sinks: list[Any] = []
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -179,21 +189,21 @@ class RerunSink:
             rec.send_recording_name(info.title)
         self._rec = rec
         self._blueprint = None
+        # static content is built once per process and structure (fmu_driver.record.static_chunks)
+        keep = kept if structure.keep else (lambda _, build: build())
         if info.layout is not None:  # the task's layout now, its value axes fitted to the run at close
             self._blueprint = BlueprintStream(rec, APP_ID)
-            self._blueprint.send(kept(("layout", info.layout, *self._blueprint_args.values()), self._layout_chunks))
+            self._blueprint.send(keep(("layout", structure, has_top, self._blueprint_args["duration"],
+                                       top_bounds, side_bounds), self._layout_chunks))
         self._log_meta("running")
-        # static content is built once per process and structure (fmu_driver.record.static_chunks)
-        styles = info.layout.styles() if info.layout is not None else {}
-        static = kept(("signals", tuple(self._signals), tuple(self._plan), tuple(sorted(styles.items()))),
-                      lambda: Chunk.from_record_batch(_static_batch(self._signals, self._plan, styles), index=None))
+        static = keep(("signals", structure), lambda: Chunk.from_record_batch(
+            _static_batch(self._signals, self._plan, structure.styles), index=None))
         if has_top:
             if "vehicle_size" in info.geometry:
                 self._outline = top_view.vehicle_outline(*(float(v) for v in info.geometry["vehicle_size"]))
             key = ("top", value_key(info.geometry), self._side, top_bounds, side_bounds)
-            static = static + kept(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds))
+            static = static + keep(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds))
         rec.send_chunks(static)
-        self._flush(wait=False)  # rerun's writer thread encodes the static content while the run steps
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
         """Buffer a block; send a chunk once ``chunk_steps`` rows are buffered."""
@@ -284,18 +294,16 @@ class RerunSink:
         self._rec.send_record_batch(batch, index=["step", "sim_time"])
         self._last = (int(step[-1]), float(time[-1]))
         now = _time.monotonic()
-        if now - self._synced_at >= self.sync_every:
-            self._flush(wait=True)
-            self._synced_at = now
-        else:  # handed on now: rerun's writer thread encodes it while the run steps on
-            self._flush(wait=False)
+        if now - self._synced_at >= self.sync_every:   # otherwise rerun's batcher hands it on at its
+            self._flush()                     # next tick and its writer encodes it as the
+            self._synced_at = now                      # run steps on
 
-    def _flush(self, *, wait: bool = True) -> None:
-        """Push the sent chunks on to the file (and viewer); ``wait``: until they are written."""
+    def _flush(self) -> None:
+        """Push the sent chunks on to the file (and viewer) and wait until they are written."""
         if self._rec is None or not self._flushing:
             return
         try:
-            self._rec.flush(timeout_sec=2.0 if wait else 0.0)
+            self._rec.flush(timeout_sec=2.0)
         except RuntimeError as err:  # a viewer that stopped answering; keep the file going
             self._flushing = False
             if self.path is not None and "file" in str(err).lower():  # the file writer died (a full
@@ -393,13 +401,28 @@ class RerunSink:
         return tuple(index[p] for p in info.pose)  # type: ignore[return-value]
 
 
+@dataclass(frozen=True, eq=False)  # eq=False: a key by identity (made once per structure, below)
+class Structure:
+    """What a recording of a set of signals with a task layout records."""
+
+    #: the signals, the layout's display-only differences appended
+    signals: tuple[Signal, ...]
+    #: each difference: index of its plus term, indices of its minus terms (computed per chunk)
+    derived: tuple[tuple[int, list[int]], ...]
+    #: the entities (:func:`fmu_driver.record.layout.entity_plan`)
+    plan: tuple[Entity, ...]
+    #: the scalar chunks' Arrow schema
+    schema: pa.Schema
+    #: legend name and colour per drawn path (:meth:`fmu_driver.record.layout.RecordLayout.styles`)
+    styles: Mapping[str, tuple[str, tuple[int, int, int] | None]]
+    #: its static content may be kept (:mod:`fmu_driver.record.static_chunks`) under it
+    keep: bool = True
+
+
 @functools.lru_cache(maxsize=32)
-def _structure(signals: tuple[Signal, ...], layout: Any) -> tuple[
-        tuple[Signal, ...], tuple[tuple[int, list[int]], ...], tuple[Entity, ...], pa.Schema]:
-    """What a recording of ``signals`` with task ``layout`` records, checked (made once per structure):
-    the signals with the layout's display-only differences appended, each difference as (index of
-    its plus term, indices of its minus terms; computed per chunk), the entity plan
-    (:func:`fmu_driver.record.layout.entity_plan`) and the scalar chunks' schema."""
+def _structure(signals: tuple[Signal, ...], layout: Any, keep: bool = True) -> Structure:
+    """The :class:`Structure` of ``signals`` with task ``layout``, checked (made once per structure,
+    the same object again after: a cheap key for what is kept)."""
     check_signals(signals)
     derived: list[tuple[int, list[int]]] = []
     if layout is not None and layout.derived:
@@ -409,7 +432,8 @@ def _structure(signals: tuple[Signal, ...], layout: Any) -> tuple[
         derived = [(index[d.plus], [index[m] for m in d.minus]) for d in layout.derived]
         signals += extra
     plan = tuple(entity_plan(signals, layout.paths if layout is not None else None))
-    return signals, tuple(derived), plan, _scalar_schema(signals, plan)
+    styles = layout.styles() if layout is not None else {}
+    return Structure(signals, tuple(derived), plan, _scalar_schema(signals, plan), styles, keep)
 
 
 @functools.cache
