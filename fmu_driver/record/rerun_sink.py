@@ -195,7 +195,6 @@ class RerunSink:
             self._blueprint = BlueprintStream(rec, APP_ID)
             self._blueprint.send(keep(("layout", structure, has_top, self._blueprint_args["duration"],
                                        top_bounds, side_bounds), self._layout_chunks))
-        self._log_meta("running")
         static = keep(("signals", structure), lambda: Chunk.from_record_batch(
             _static_batch(self._signals, self._plan, structure.styles), index=None))
         if has_top:
@@ -215,6 +214,8 @@ class RerunSink:
         self._buf.append(block)
         self._buffered += len(block[0])
         if self._buffered >= self.chunk_steps and not self._tail_follows():
+            if self._meta_body is None:  # the run document, "running", with the first chunk sent before
+                self._log_meta("running")  # the end (a run of one chunk gets only the final one, at close)
             self._send()
 
     def _tail_follows(self) -> bool:
