@@ -18,7 +18,7 @@ CLI does (``--chunk-steps`` overrides it). The static part of a recording (the b
 structure, the signals' descriptions, the road) is built once per process and structure and
 sent again by later recordings (``fmu_driver.record.static_chunks``): "rerun file" is such a
 later recording, "rerun file, first of its structure" one with nothing kept (a single
-``fmu-driver run``), timed just before it in each round.
+``fmu-driver run``), timed in rounds of its own after the others.
 
 Reported, each configuration the best of ``--repeats`` runs, interleaved in one process after
 one untimed warm-up run (imports, FMU builds):
@@ -165,30 +165,33 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
             only_rerun: bool = False) -> list[dict]:
     """Time ``run_scenario`` without sinks, with the rerun file sink, with it as the first recording of
     its structure (nothing kept from the runs before, as in a single ``fmu-driver run``), with the
-    results file, with both (``only_rerun``: the first three)."""
+    results file, with both (``only_rerun``: the first three), and rerun's own share of the
+    recording (:func:`rerun_floor`)."""
     def first_of_its_structure(d: Path) -> list[Sink]:
         static_chunks.forget()
         return [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)]
 
-    configs: dict[str, Callable[[Path], list[Sink]]] = {  # FIRST forgets what is kept: before "rerun file"
+    configs: dict[str, Callable[[Path], list[Sink]]] = {
         "no sink": lambda d: [],
-        FIRST: first_of_its_structure,
         "rerun file": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps)],
         "rerun file, sync every chunk": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps, sync_every=0)],
         "results file": lambda d: [ResultsSink(d / "results.parquet")],
         "rerun + results": lambda d: [RerunSink(d / "run.rrd", chunk_steps=chunk_steps), ResultsSink(d / "results.parquet")],
     }
     if only_rerun:
-        configs = {k: configs[k] for k in ("no sink", FIRST, "rerun file")}
-    best = {name: np.inf for name in configs}
-    best_cpu = {name: np.inf for name in configs}
+        configs = {k: configs[k] for k in ("no sink", "rerun file")}
+    best = {name: np.inf for name in (*configs, FIRST)}
+    best_cpu = {name: np.inf for name in (*configs, FIRST)}
     sizes: dict[str, dict[str, int]] = {}
     sim_s = 0.0
     with tempfile.TemporaryDirectory() as tmp:
         (Path(tmp) / "warm-up").mkdir()
         run_scenario(configs["rerun file"](Path(tmp) / "warm-up"))  # untimed: imports, FMU builds, caches
-        for r in range(repeats):
-            for name, make in configs.items():
+        # FIRST in rounds of its own after the others: interleaved, the kept recording right after
+        # a rebuild measured ~2 ms slower (ISO 3888-1: 1.30-1.40x against 1.25-1.31x)
+        rounds = [configs] * repeats + [{FIRST: first_of_its_structure}] * repeats
+        for r, round_configs in enumerate(rounds):
+            for name, make in round_configs.items():
                 out = Path(tmp) / f"{name.replace(' ', '_')}_{r}"
                 out.mkdir()
                 sinks = make(out)
@@ -200,7 +203,7 @@ def compare(run_scenario: RunScenario, n_steps: int, chunk_steps: int = 1000, re
         floor = rerun_floor(Path(tmp) / "warm-up" / "run.rrd", best["no sink"], repeats)
     base = best["no sink"]
     rows = []
-    for name in configs:
+    for name in (*configs, FIRST):
         size = sum(sizes[name].values())
         rows.append({
             "config": name,

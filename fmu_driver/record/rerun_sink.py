@@ -51,10 +51,6 @@ from .static_chunks import BlueprintStream, Collector, hashable, kept, value_key
 APP_ID = "fmu-driver"
 LOG = logging.getLogger("fmu_driver.record")
 DEFAULT_VEHICLE_SIZE = (4.5, 1.8)  # m, length x width: display only, when the scenario gives none
-#: rerun's batcher hands what was sent on to the file (and viewer) every FLUSH_TICK seconds, in its
-#: own thread (its default, 200 ms, left a short run's static content to be encoded at close;
-#: flushing from here cost the run's thread ~0.5 ms a call; benchmarks/bench_rerun.py)
-FLUSH_TICK = 0.01
 
 
 class RerunSink:
@@ -159,8 +155,7 @@ class RerunSink:
         self._meta_body = None
         self._synced_at = _time.monotonic()  # the first wait a sync_every after open, not at the first chunk
 
-        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4(),
-                                 batcher_config=rr.ChunkBatcherConfig(flush_tick=FLUSH_TICK))
+        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
         sinks: list[Any] = []
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -203,6 +198,11 @@ class RerunSink:
             key = ("top", value_key(info.geometry), self._side, top_bounds, side_bounds)
             static = static + keep(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds))
         rec.send_chunks(static)
+        # handed on now, not at the batcher's next tick (200 ms): rerun's writer thread encodes the
+        # static content while the run steps. (A shorter tick would do it without this call, but
+        # rerun keeps every recording's batcher thread to the end of the process, rerun-io/rerun#2116:
+        # at 10 ms, 200 finished recordings took 22 % of a core.)
+        self._flush(wait=False)
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
         """Buffer a block; send a chunk once ``chunk_steps`` rows are buffered."""
@@ -295,16 +295,18 @@ class RerunSink:
         self._rec.send_record_batch(batch, index=["step", "sim_time"])
         self._last = (int(step[-1]), float(time[-1]))
         now = _time.monotonic()
-        if now - self._synced_at >= self.sync_every:   # otherwise rerun's batcher hands it on at its
-            self._flush()                     # next tick and its writer encodes it as the
-            self._synced_at = now                      # run steps on
+        if now - self._synced_at >= self.sync_every:
+            self._flush()
+            self._synced_at = now
+        else:  # handed on now: rerun's writer thread encodes it while the run steps on
+            self._flush(wait=False)
 
-    def _flush(self) -> None:
-        """Push the sent chunks on to the file (and viewer) and wait until they are written."""
+    def _flush(self, *, wait: bool = True) -> None:
+        """Push the sent chunks on to the file (and viewer); ``wait``: until they are written."""
         if self._rec is None or not self._flushing:
             return
         try:
-            self._rec.flush(timeout_sec=2.0)
+            self._rec.flush(timeout_sec=2.0 if wait else 0.0)
         except RuntimeError as err:  # a viewer that stopped answering; keep the file going
             self._flushing = False
             if self.path is not None and "file" in str(err).lower():  # the file writer died (a full
