@@ -7,11 +7,13 @@ scalar series of a chunk go out in a single ``send_record_batch`` call (one Arro
 per entity, tagged as ``Scalars``): the same chunks ``send_columns`` makes, one call per
 chunk instead of one per entity (measured about 2x less Python overhead with 40
 signals, see ``benchmarks/bench_rerun.py``); the top view's per-step car and path segment
-are columns of the same batch, and the signals' static names, units and descriptions one
-static batch at open. With a task layout, the signals none of its plots draws are the
-instances of one entity per parent path (:func:`fmu_driver.record.layout.entity_plan`):
-rerun's cost is mostly per entity and chunk. Every
-chunk is pushed on to the file as it is sent, so a run that dies leaves a readable
+are columns of the same batch. At open go the static part: the task blueprint's structure
+(its value axes, fitted to the run, at close), the signals' names, units and descriptions, and
+the road, built once per process and structure and re-sent as rerun chunks
+(:mod:`fmu_driver.record.static_chunks`). With a task layout, the signals none of its plots
+draws are the instances of one entity per parent path
+(:func:`fmu_driver.record.layout.entity_plan`): rerun's cost is mostly per entity and chunk.
+Every chunk is handed on to the file as it is sent, so a run that dies leaves a readable
 recording of the chunks sent before. The entity layout is in ``docs/recording.md`` and
 :mod:`fmu_driver.record.layout`.
 
@@ -136,7 +138,8 @@ class RerunSink:
     # -- Sink protocol ---------------------------------------------------------------
 
     def open(self, info: RunInfo, signals: Sequence[Signal]) -> None:
-        """Attach the sinks, save the blueprint, log the static metadata, names, units and geometry."""
+        """Attach the sinks; send the blueprint's structure, the signals' names, units and descriptions
+        and the road (the run document goes with the first chunk sent before the end, or at close)."""
         self._n_in = len(signals)
         self._info = info
         key = (tuple(signals), info.layout)
