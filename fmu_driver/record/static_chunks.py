@@ -6,9 +6,10 @@ not its data. It is built through rerun's own API the first time (archetypes and
 ``as_component_batches``, exactly what ``RecordingStream.log`` converts), kept as
 :class:`rerun.chunk.Chunk` objects under a key made of everything it was built from, and a later
 recording of the same structure sends those chunks (``send_chunks``) instead of building and
-converting them again: in a sweep, an identification or a benchmark, every run after the first.
-Building them costs about 20 ms for an ISO 3888-1 run (rerun's archetype conversion in Python and
-one chunk per logged entity); sending the kept chunks about 1 ms (``benchmarks/bench_rerun.py``).
+converting them again: in a script that records many runs, or the benchmark, every run after
+the first (sweep workers do not record). Building them costs about 20 ms for an ISO 3888-1 run
+(rerun's archetype conversion in Python and one chunk per logged entity); sending the kept chunks
+about 1 ms (``benchmarks/bench_rerun.py``).
 
 A task blueprint goes into one blueprint store per recording (:class:`BlueprintStream`): its
 structure at open, its value axes, fitted to the run, at close.
