@@ -416,3 +416,35 @@ def test_the_sinks_own_roots_are_refused_as_signal_paths(path, refused):
             check_signals([Signal(path)])
     else:
         check_signals([Signal(path)])
+
+
+def test_a_file_size_limit_mid_recording_is_an_oserror_and_close_returns(tmp_path):
+    """The file writer dies at RLIMIT_FSIZE (a full disk): a write or close raises OSError naming the
+    file writer, and close returns. A non-blocking flush in flight as the writer died had left every
+    later flush timing out (reported as a viewer failure) and disconnect hanging, 4-6 times in 8."""
+    child = textwrap.dedent(f"""
+        import faulthandler, resource, signal, numpy as np
+        from fmu_driver.record import RerunSink, RunInfo, Signal
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20000, 20000))
+        signals = [Signal(f"/vehicle/s{{i}}") for i in range(40)]
+        info = RunInfo(title="t", metadata={{"duration": 100.0, "step": 0.01}})
+        for attempt in range(4):
+            faulthandler.dump_traceback_later(20, exit=True)
+            sink = RerunSink({str(tmp_path)!r} + f"/{{attempt}}.rrd", chunk_steps=100)
+            try:
+                sink.open(info, signals)
+                for k in range(100):
+                    sink.write(np.arange(k * 100, k * 100 + 100), np.arange(100) * 0.01, np.random.rand(100, 40))
+                sink.close()
+                print("no error")
+            except OSError as err:
+                sink.close("failed")
+                print("OSError", err)
+            faulthandler.cancel_dump_traceback_later()
+    """)
+    r = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    lines = r.stdout.splitlines()
+    assert len(lines) == 4 and all(line.startswith("OSError the recording's file writer stopped") for line in lines), r.stdout
+    assert "viewer" not in r.stderr, r.stderr

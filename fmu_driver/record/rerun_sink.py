@@ -53,6 +53,8 @@ from .static_chunks import BlueprintStream, Collector, hashable, kept, value_key
 APP_ID = "fmu-driver"
 LOG = logging.getLogger("fmu_driver.record")
 DEFAULT_VEHICLE_SIZE = (4.5, 1.8)  # m, length x width: display only, when the scenario gives none
+#: rerun's batching: every chunk handed on as it arrives (see ``RerunSink.open``)
+BATCHER = rr.ChunkBatcherConfig(flush_num_bytes=1)
 
 
 class RerunSink:
@@ -129,7 +131,7 @@ class RerunSink:
         self._buf: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._buffered = self._sent = self._expected = 0
         self._pose_idx: tuple[int, int, int] | None = None
-        self._outline = top_view.vehicle_outline(*DEFAULT_VEHICLE_SIZE)
+        self._outline = _outline(*DEFAULT_VEHICLE_SIZE)
         self._last: tuple[int, float] | None = None
         self._warned = False
         self._flushing = True
@@ -158,7 +160,12 @@ class RerunSink:
         self._meta_body = None
         self._synced_at = _time.monotonic()  # the first wait a sync_every after open, not at the first chunk
 
-        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4())
+        # rerun's batcher hands every chunk on as it arrives, in its own thread (its writer encodes it
+        # while the run steps): a non-blocking flush from here did the same, but one in flight when
+        # the file writer died (a full disk) left every later flush timing out and disconnect hanging;
+        # a short tick is not it either, rerun keeps every recording's batcher thread to the end of
+        # the process (rerun-io/rerun#2116): at 10 ms, 200 finished recordings took 22 % of a core
+        rec = rr.RecordingStream(APP_ID, recording_id=uuid.uuid4(), batcher_config=BATCHER)
         sinks: list[Any] = []
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -190,22 +197,17 @@ class RerunSink:
         # static content is built once per process and structure (fmu_driver.record.static_chunks)
         keep = kept if structure.keep else (lambda _, build: build())
         if info.layout is not None:  # the task's layout now, its value axes fitted to the run at close
+            layout = keep(("layout", structure, has_top, self._blueprint_args["duration"], top_bounds, side_bounds),
+                          self._layout_chunks)
             self._blueprint = BlueprintStream(rec, APP_ID)
-            self._blueprint.send(keep(("layout", structure, has_top, self._blueprint_args["duration"],
-                                       top_bounds, side_bounds), self._layout_chunks))
+            self._blueprint.send(layout)
         static = keep(("signals", structure), lambda: Chunk.from_record_batch(
             _static_batch(self._signals, self._plan, structure.styles), index=None))
         if has_top:
-            if "vehicle_size" in info.geometry:
-                self._outline = top_view.vehicle_outline(*(float(v) for v in info.geometry["vehicle_size"]))
+            self._outline = _outline(*(float(v) for v in info.geometry.get("vehicle_size", DEFAULT_VEHICLE_SIZE)))
             key = ("top", value_key(info.geometry), self._side, top_bounds, side_bounds)
             static = static + keep(key, lambda: self._top_chunks(info.geometry, top_bounds, side_bounds))
         rec.send_chunks(static)
-        # handed on now, not at the batcher's next tick (200 ms): rerun's writer thread encodes the
-        # static content while the run steps. (A shorter tick would do it without this call, but
-        # rerun keeps every recording's batcher thread to the end of the process, rerun-io/rerun#2116:
-        # at 10 ms, 200 finished recordings took 22 % of a core.)
-        self._flush(wait=False)
 
     def write(self, step: np.ndarray, time: np.ndarray, values: np.ndarray) -> None:
         """Buffer a block; send a chunk once ``chunk_steps`` rows are buffered."""
@@ -298,23 +300,24 @@ class RerunSink:
         self._rec.send_record_batch(batch, index=["step", "sim_time"])
         self._last = (int(step[-1]), float(time[-1]))
         now = _time.monotonic()
-        if now - self._synced_at >= self.sync_every:
+        if now - self._synced_at >= self.sync_every:   # otherwise rerun's writer catches up
             self._flush()
             self._synced_at = now
-        else:  # handed on now: rerun's writer thread encodes it while the run steps on
-            self._flush(wait=False)
 
-    def _flush(self, *, wait: bool = True) -> None:
-        """Push the sent chunks on to the file (and viewer); ``wait``: until they are written."""
+    def _flush(self) -> None:
+        """Wait until the sent chunks are written to the file (and sent to the viewer)."""
         if self._rec is None or not self._flushing:
             return
         try:
-            self._rec.flush(timeout_sec=2.0 if wait else 0.0)
+            self._rec.flush(timeout_sec=2.0)
         except RuntimeError as err:  # a viewer that stopped answering; keep the file going
             self._flushing = False
-            if self.path is not None and "file" in str(err).lower():  # the file writer died (a full
-                raise OSError(f"the recording's file writer stopped: {str(err).splitlines()[0]}") from None  # disk)
-            self._warn(f"rerun: viewer at {self.viewer_url} stopped receiving ({str(err).splitlines()[0]})")
+            reason = str(err).splitlines()[0]
+            # the file writer died (a full disk): its error names the file, or, with no viewer to
+            # blame, the flush timed out (rerun's own message once the writer is gone)
+            if self.path is not None and ("file" in reason.lower() or self.viewer_url is None):
+                raise OSError(f"the recording's file writer stopped: {reason}") from None
+            self._warn(f"rerun: viewer at {self.viewer_url} stopped receiving ({reason})")
 
     def _pose_arrays(self, values: np.ndarray) -> list[pa.Array]:
         """Per step: the car, and the driven-path segment from the step before (shown up to the cursor)."""
@@ -440,6 +443,14 @@ def _structure(signals: tuple[Signal, ...], layout: Any, keep: bool = True) -> S
     plan = tuple(entity_plan(signals, layout.paths if layout is not None else None))
     styles = layout.styles() if layout is not None else {}
     return Structure(signals, tuple(derived), plan, _scalar_schema(signals, plan), styles, keep)
+
+
+@functools.lru_cache(maxsize=32)
+def _outline(length: float, width: float) -> np.ndarray:
+    """The car's body-frame drawing (:func:`fmu_driver.record.top_view.vehicle_outline`), made once per size."""
+    outline = top_view.vehicle_outline(length, width)
+    outline.flags.writeable = False
+    return outline
 
 
 @functools.cache
